@@ -1,0 +1,253 @@
+// simffd_shared.glsl — math shared verbatim by the CPU reference (C++ with GLM) and the
+// compute shaders (GLSL), so the two backends cannot drift apart. DESIGN.md §2, §4, §5.
+//
+// Rules for this file: plain functions, values in and a value out (no references, no
+// `out` parameters, no arrays), only names that GLSL and GLM spell the same way.
+// C++ includes it through src/simffd/detail/shared_math.hpp, inside namespace
+// simffd::shared; GLSL includes it with GL_GOOGLE_include_directive.
+#ifndef SIMFFD_SHARED_GLSL
+#define SIMFFD_SHARED_GLSL
+
+#ifdef __cplusplus
+#define SIMFFD_FN inline
+#else
+#define SIMFFD_FN
+// One sheet cell's contribution to a lattice vertex (DESIGN §5, eq. 4–6): `d` = r_j − c_i,
+// `u` the fold axis, `v` the in-plane axis across it, `n` = e_z, `h_v` the cell size along
+// v, `fold` the accumulated A_i. Zero outside the window.
+SIMFFD_FN vec3 simffd_fold_displacement(vec3 d, vec3 u, vec3 v, vec3 n, float h_v, float fold,
+                                        float lift, float pull, float falloff, int shape) {
+    float a = dot(d, u);
+    float b = dot(d, v) / h_v;
+    float w = simffd_window(b, falloff, shape);
+    if (w == 0.0f) return vec3(0.0f);
+    return (fold * abs(a) * w) * (lift * n - (pull * b) * v);
+}
+
+// Strain limiting (DESIGN §6): the move of vertex x_v that brings its spring to x_u back to
+// (1+τ)·L0, as (move, 1) when the spring is over-stretched, else (0, 0). The move is half
+// the excess, or all of it when the other end is pinned.
+SIMFFD_FN vec4 simffd_spring_correction(vec3 x_v, vec3 x_u, float rest_length, float tau,
+                                        bool other_pinned) {
+    vec3 d = x_u - x_v;
+    float len = length(d);
+    float limit = (1.0f + tau) * rest_length;
+    if (!(len > limit)) return vec4(0.0f);
+    float share = other_pinned ? 1.0f : 0.5f;
+    return vec4(d * ((len - limit) / len * share), 1.0f);
+}
+
+// New position of a free vertex from its summed corrections (xyz) and their count (w).
+SIMFFD_FN vec3 simffd_relaxed_position(vec3 x_v, vec4 corrections, float omega) {
+    return corrections.w > 0.0f ? x_v + vec3(corrections) * (omega / corrections.w) : x_v;
+}
+
+#endif
+
+const float SIMFFD_PI = 3.14159265358979f;
+
+// Window shapes for the sheet fold falloff (DESIGN §5).
+const int SIMFFD_WINDOW_COSINE = 0;
+const int SIMFFD_WINDOW_GAUSSIAN = 1;
+
+// Fold-axis policies for the sheet (DESIGN §5).
+const int SIMFFD_AXIS_ALTERNATE = 0;
+const int SIMFFD_AXIS_X = 1;
+const int SIMFFD_AXIS_Y = 2;
+const int SIMFFD_AXIS_RANDOM = 3;
+
+// A point's tetrahedron inside one lattice cell: `corners` are cube-corner numbers
+// c = a + 2b + 4c of the cell, `weights` the barycentric coordinates for them.
+struct TetPick {
+    int tet;        // 0..3 corner tets, 4 the central tet (in the cell's own configuration)
+    ivec4 corners;
+    vec4 weights;
+};
+
+// True when the float is neither NaN nor ±Inf, by its bits (immune to fast-math).
+SIMFFD_FN bool simffd_is_finite(float x) {
+    return (floatBitsToUint(x) & 0x7f800000u) != 0x7f800000u;
+}
+
+// Tetrahedron and barycentrics of the cell-local point `local` (each in [0,1] inside the
+// cell) for a cell of the given parity (i+j+k)&1. The tet is chosen from the clamped
+// coordinates and the weights are evaluated at the unclamped ones: affine extrapolation
+// for points outside the lattice (DESIGN §2). Odd cells are even cells mirrored in x.
+SIMFFD_FN TetPick simffd_pick_tet(vec3 local, int parity) {
+    float u = local.x;
+    if (parity != 0) u = 1.0f - u;
+    float v = local.y;
+    float w = local.z;
+    float uc = clamp(u, 0.0f, 1.0f);
+    float vc = clamp(v, 0.0f, 1.0f);
+    float wc = clamp(w, 0.0f, 1.0f);
+    TetPick r;
+    if (uc + vc + wc <= 1.0f) {
+        r.tet = 0;
+        r.corners = ivec4(0, 1, 2, 4);
+        r.weights = vec4(1.0f - u - v - w, u, v, w);
+    } else if (uc + vc - wc >= 1.0f) {
+        r.tet = 1;
+        r.corners = ivec4(3, 1, 2, 7);
+        r.weights = vec4(u + v - w - 1.0f, 1.0f - v, 1.0f - u, w);
+    } else if (uc - vc + wc >= 1.0f) {
+        r.tet = 2;
+        r.corners = ivec4(5, 1, 4, 7);
+        r.weights = vec4(u - v + w - 1.0f, 1.0f - w, 1.0f - u, v);
+    } else if (vc + wc - uc >= 1.0f) {
+        r.tet = 3;
+        r.corners = ivec4(6, 2, 4, 7);
+        r.weights = vec4(v + w - u - 1.0f, 1.0f - w, 1.0f - v, u);
+    } else {
+        r.tet = 4;
+        float l7 = (u + v + w - 1.0f) * 0.5f;
+        r.corners = ivec4(1, 2, 4, 7);
+        r.weights = vec4(u - l7, v - l7, w - l7, l7);
+    }
+    if (parity != 0) r.corners = r.corners ^ ivec4(1);
+    return r;
+}
+
+// Corner numbers of tetrahedron `tet` (0..4) of a cell of the given parity.
+SIMFFD_FN ivec4 simffd_tet_corners(int tet, int parity) {
+    ivec4 c = ivec4(1, 2, 4, 7);
+    if (tet == 0) c = ivec4(0, 1, 2, 4);
+    if (tet == 1) c = ivec4(3, 1, 2, 7);
+    if (tet == 2) c = ivec4(5, 1, 4, 7);
+    if (tet == 3) c = ivec4(6, 2, 4, 7);
+    if (parity != 0) c = c ^ ivec4(1);
+    return c;
+}
+
+// Offset (a,b,c) of cube corner number `corner` from the cell's (i,j,k) vertex.
+SIMFFD_FN ivec3 simffd_corner_offset(int corner) {
+    return ivec3(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
+}
+
+// Edge matrix [x1-x0, x2-x0, x3-x0] of a tetrahedron.
+SIMFFD_FN mat3 simffd_edge_matrix(vec3 x0, vec3 x1, vec3 x2, vec3 x3) {
+    return mat3(x1 - x0, x2 - x0, x3 - x0);
+}
+
+// cof(M)·n for M = [a b c]: cof(M) = [b×c, c×a, a×b] (column-wise).
+SIMFFD_FN vec3 simffd_cofactor_times(mat3 m, vec3 n) {
+    return cross(m[1], m[2]) * n.x + cross(m[2], m[0]) * n.y + cross(m[0], m[1]) * n.z;
+}
+
+// Deformed normal of a tet with rest edges D and deformed edges Dd (DESIGN §2):
+// cof(F)·n with F = Dd·D⁻¹, using cof(F) = cof(Dd)·cof(D⁻¹) = cof(Dd)·Dᵀ / det(D).
+// The result is normalized; a zero vector is returned for a degenerate deformed tet.
+SIMFFD_FN vec3 simffd_deform_normal(mat3 rest_edges, mat3 deformed_edges, vec3 n) {
+    vec3 dtn = transpose(rest_edges) * n;
+    vec3 m = simffd_cofactor_times(deformed_edges, dtn);
+    if (determinant(rest_edges) < 0.0f) m = -m;
+    float len2 = dot(m, m);
+    return len2 > 0.0f ? m * inversesqrt(len2) : vec3(0.0f);
+}
+
+// Rotation matrix for a rotation vector (axis·angle), Rodrigues' formula.
+SIMFFD_FN mat3 simffd_rotation(vec3 omega) {
+    float angle = length(omega);
+    if (angle < 1e-12f) return mat3(1.0f);
+    vec3 k = omega / angle;
+    float c = cos(angle);
+    float s = sin(angle);
+    float t = 1.0f - c;
+    return mat3(
+        vec3(t * k.x * k.x + c, t * k.x * k.y + s * k.z, t * k.x * k.z - s * k.y),
+        vec3(t * k.x * k.y - s * k.z, t * k.y * k.y + c, t * k.y * k.z + s * k.x),
+        vec3(t * k.x * k.z + s * k.y, t * k.y * k.z - s * k.x, t * k.z * k.z + c));
+}
+
+// Per-face averaging (DESIGN §3): `sum` = (Σ area·T, Σ area·dP/dt, Σ area) over the face's
+// triangles in CSR order. A triangle with a non-finite value is "no data" and left out.
+SIMFFD_FN vec3 simffd_face_accumulate(vec3 sum, float area, float t, float p) {
+    if (!simffd_is_finite(t) || !simffd_is_finite(p)) return sum;
+    return sum + vec3(area * t, area * p, area);
+}
+
+// (mean T, mean dP/dt, area, 0); all zero for an empty face.
+SIMFFD_FN vec4 simffd_face_mean(vec3 sum) {
+    return sum.z > 0.0f ? vec4(sum.x / sum.z, sum.y / sum.z, sum.z, 0.0f) : vec4(0.0f);
+}
+
+// A triangle's value from its three vertices' values.
+SIMFFD_FN float simffd_triangle_value(float a, float b, float c) {
+    return (a + b + c) / 3.0f;
+}
+
+// Per-cell drive D (paper eq. 1–3): zero unless both faces hold data and all four values
+// reach their thresholds. Face values are (T, dP/dt, area, 0); area 0 means empty.
+SIMFFD_FN float simffd_drive(vec4 face_i, vec4 face_j, float alpha, float beta,
+                             float t_thresh, float p_thresh) {
+    bool active = face_i.z > 0.0f && face_j.z > 0.0f && face_i.x >= t_thresh &&
+                  face_j.x >= t_thresh && face_i.y >= p_thresh && face_j.y >= p_thresh;
+    return active ? alpha * (face_i.x - face_j.x) + beta * (face_i.y - face_j.y) : 0.0f;
+}
+
+// Accumulate a rate into an angle-like state, optionally clamped to |value| <= limit
+// (limit <= 0: no clamp). In instantaneous mode the state is the drive itself.
+SIMFFD_FN float simffd_accumulate(float state, float drive, float dt, float limit,
+                                  bool instantaneous) {
+    float next = instantaneous ? drive : state + drive * dt;
+    return limit > 0.0f ? clamp(next, -limit, limit) : next;
+}
+
+// Falloff window across the fold axis, `b` in cells, `f` the half-width in cells.
+SIMFFD_FN float simffd_window(float b, float f, int shape) {
+    if (shape == SIMFFD_WINDOW_GAUSSIAN) {
+        float x = b / f;
+        return abs(x) < 2.0f ? exp(-2.0f * x * x) : 0.0f;
+    }
+    return abs(b) < f ? cos(b * (SIMFFD_PI / (2.0f * f))) : 0.0f;
+}
+
+// Integer hash (PCG-style) for the seeded random fold-axis policy.
+SIMFFD_FN uint simffd_hash3(uint a, uint b, uint c) {
+    uint h = a * 747796405u + 2891336453u;
+    h = (h ^ (h >> 16u)) * 2246822519u + b;
+    h = (h ^ (h >> 13u)) * 3266489917u + c;
+    h = h ^ (h >> 16u);
+    h = h * 747796405u + 2891336453u;
+    return h ^ (h >> 15u);
+}
+
+// Fold axis of sheet cell (i, j): 0 = e_x, 1 = e_y.
+SIMFFD_FN int simffd_fold_axis(int i, int j, int policy, uint seed) {
+    if (policy == SIMFFD_AXIS_X) return 0;
+    if (policy == SIMFFD_AXIS_Y) return 1;
+    if (policy == SIMFFD_AXIS_RANDOM) return int(simffd_hash3(uint(i), uint(j), seed) & 1u);
+    return (i + j) & 1;
+}
+
+// One sheet cell's contribution to a lattice vertex (DESIGN §5, eq. 4–6): `d` = r_j − c_i,
+// `u` the fold axis, `v` the in-plane axis across it, `n` = e_z, `h_v` the cell size along
+// v, `fold` the accumulated A_i. Zero outside the window.
+SIMFFD_FN vec3 simffd_fold_displacement(vec3 d, vec3 u, vec3 v, vec3 n, float h_v, float fold,
+                                        float lift, float pull, float falloff, int shape) {
+    float a = dot(d, u);
+    float b = dot(d, v) / h_v;
+    float w = simffd_window(b, falloff, shape);
+    if (w == 0.0f) return vec3(0.0f);
+    return (fold * abs(a) * w) * (lift * n - (pull * b) * v);
+}
+
+// Strain limiting (DESIGN §6): the move of vertex x_v that brings its spring to x_u back to
+// (1+τ)·L0, as (move, 1) when the spring is over-stretched, else (0, 0). The move is half
+// the excess, or all of it when the other end is pinned.
+SIMFFD_FN vec4 simffd_spring_correction(vec3 x_v, vec3 x_u, float rest_length, float tau,
+                                        bool other_pinned) {
+    vec3 d = x_u - x_v;
+    float len = length(d);
+    float limit = (1.0f + tau) * rest_length;
+    if (!(len > limit)) return vec4(0.0f);
+    float share = other_pinned ? 1.0f : 0.5f;
+    return vec4(d * ((len - limit) / len * share), 1.0f);
+}
+
+// New position of a free vertex from its summed corrections (xyz) and their count (w).
+SIMFFD_FN vec3 simffd_relaxed_position(vec3 x_v, vec4 corrections, float omega) {
+    return corrections.w > 0.0f ? x_v + vec3(corrections) * (omega / corrections.w) : x_v;
+}
+
+#endif

@@ -1,0 +1,1 @@
+# owned by its workstream; filled in as the code lands

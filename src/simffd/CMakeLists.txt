@@ -1,0 +1,24 @@
+# simffd::core — GLM only, no Vulkan: the lattice, binding, both models, relaxation and the
+# CPU reference deformer.
+add_library(simffd_core
+    binding.cpp
+    deformer.cpp
+    fields.cpp
+    lattice.cpp
+    match.cpp
+    mesh.cpp
+    relax.cpp
+    sheet.cpp
+    tets.cpp
+    version.cpp)
+add_library(simffd::core ALIAS simffd_core)
+set_target_properties(simffd_core PROPERTIES EXPORT_NAME core OUTPUT_NAME simffd_core
+                      POSITION_INDEPENDENT_CODE ON)
+target_compile_features(simffd_core PUBLIC cxx_std_20)
+target_include_directories(simffd_core
+    PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<INSTALL_INTERFACE:include>
+    PRIVATE ${PROJECT_SOURCE_DIR}/shaders)  # simffd_shared.glsl, shared with the shaders
+target_link_libraries(simffd_core PUBLIC glm::glm Threads::Threads)
+# The reference must round like the spec's formulas read: no fused multiply-adds.
+target_compile_options(simffd_core PRIVATE -ffp-contract=off -Wall -Wextra)
+target_compile_definitions(simffd_core PRIVATE SIMFFD_VERSION="${PROJECT_VERSION}")

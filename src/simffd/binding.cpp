@@ -1,0 +1,119 @@
+#include <simffd/binding.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include <simffd/error.hpp>
+#include <simffd/tets.hpp>
+
+namespace simffd {
+
+std::size_t proxy_face_count(const Lattice& l, Model model) {
+    return model == Model::match ? 4 * std::size_t(l.cells.z) : 2 * std::size_t(l.cells.x) * l.cells.y;
+}
+
+namespace {
+
+constexpr float kEndCapCos = 0.906307787f;  // cos 25°: match end caps are not mapped
+constexpr float kRimCos = 0.5f;             // sheet rims: |n·e_z| < 0.5 are not mapped
+
+// The proxy face of one triangle, or -1 when it is not mapped.
+long face_of_triangle(const Lattice& l, Model model, glm::vec3 centroid, glm::vec3 unit_normal) {
+    glm::vec3 grid = l.to_grid(centroid);
+    float nz = glm::dot(unit_normal, l.frame.z);
+    if (model == Model::match) {
+        if (std::abs(nz) > kEndCapCos) return -1;
+        int k = std::clamp(int(std::floor(grid.z)), 0, l.cells.z - 1);
+        glm::vec3 d = centroid - l.frame.origin;
+        float hx = 0.5f * l.extent.x, hy = 0.5f * l.extent.y;
+        float x = glm::dot(d, l.frame.x) - hx, y = glm::dot(d, l.frame.y) - hy;
+        int side = std::abs(x) * hy >= std::abs(y) * hx ? (x >= 0.0f ? kPlusX : kMinusX)
+                                                        : (y >= 0.0f ? kPlusY : kMinusY);
+        return 4L * k + side;
+    }
+    if (std::abs(nz) < kRimCos) return -1;
+    int i = std::clamp(int(std::floor(grid.x)), 0, l.cells.x - 1);
+    int j = std::clamp(int(std::floor(grid.y)), 0, l.cells.y - 1);
+    return 2L * (i + long(l.cells.x) * j) + (nz > 0.0f ? kTop : kBottom);
+}
+
+}  // namespace
+
+FaceBins bin_triangles(const MeshView& mesh, const Lattice& l, Model model) {
+    const std::size_t faces = proxy_face_count(l, model);
+    const std::size_t tris = mesh.triangle_count();
+    std::vector<long> face(tris, -1);
+    std::vector<float> area(tris, 0.0f);
+    FaceBins bins;
+    bins.offsets.assign(faces + 1, 0);
+    for (std::size_t t = 0; t < tris; ++t) {
+        glm::vec3 a = mesh.position(mesh.indices[3 * t]), b = mesh.position(mesh.indices[3 * t + 1]),
+                  c = mesh.position(mesh.indices[3 * t + 2]);
+        glm::vec3 n = glm::cross(b - a, c - a);
+        float len = glm::length(n);
+        if (!(len > 0.0f)) continue;  // zero-area triangles carry no weight
+        face[t] = face_of_triangle(l, model, (a + b + c) / 3.0f, n / len);
+        area[t] = 0.5f * len;
+        if (face[t] >= 0) ++bins.offsets[std::size_t(face[t]) + 1];
+    }
+    for (std::size_t f = 0; f < faces; ++f) bins.offsets[f + 1] += bins.offsets[f];
+    bins.triangles.resize(bins.offsets[faces]);
+    bins.areas.resize(bins.offsets[faces]);
+    std::vector<std::uint32_t> fill(bins.offsets.begin(), bins.offsets.end() - 1);
+    for (std::size_t t = 0; t < tris; ++t) {  // ascending triangle order within each face
+        if (face[t] < 0) continue;
+        std::uint32_t slot = fill[std::size_t(face[t])]++;
+        bins.triangles[slot] = std::uint32_t(t);
+        bins.areas[slot] = area[t];
+    }
+    return bins;
+}
+
+Springs build_springs(const Lattice& l) {
+    std::vector<glm::uvec2> edges;
+    edges.reserve(l.cell_count() * 18);
+    for (int k = 0; k < l.cells.z; ++k)
+        for (int j = 0; j < l.cells.y; ++j)
+            for (int i = 0; i < l.cells.x; ++i)
+                for (int t = 0; t < kTetsPerCell; ++t) {
+                    glm::uvec4 v = tet_vertices(l, {i, j, k}, t);
+                    for (int a = 0; a < 4; ++a)
+                        for (int b = a + 1; b < 4; ++b)
+                            edges.push_back({std::min(v[a], v[b]), std::max(v[a], v[b])});
+                }
+    auto less = [](glm::uvec2 p, glm::uvec2 q) { return p.x != q.x ? p.x < q.x : p.y < q.y; };
+    std::sort(edges.begin(), edges.end(), less);
+    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+
+    const std::vector<glm::vec3> rest = l.rest_vertices();
+    Springs s;
+    s.edges = edges;
+    s.edge_rest_lengths.reserve(edges.size());
+    for (auto e : edges) s.edge_rest_lengths.push_back(glm::length(rest[e.y] - rest[e.x]));
+
+    const std::size_t n = rest.size();
+    s.offsets.assign(n + 1, 0);
+    for (auto e : edges) {
+        ++s.offsets[e.x + 1];
+        ++s.offsets[e.y + 1];
+    }
+    for (std::size_t v = 0; v < n; ++v) s.offsets[v + 1] += s.offsets[v];
+    std::vector<std::pair<std::uint32_t, float>> adjacency(s.offsets[n]);
+    std::vector<std::uint32_t> fill(s.offsets.begin(), s.offsets.end() - 1);
+    for (std::size_t e = 0; e < edges.size(); ++e) {
+        adjacency[fill[edges[e].x]++] = {edges[e].y, s.edge_rest_lengths[e]};
+        adjacency[fill[edges[e].y]++] = {edges[e].x, s.edge_rest_lengths[e]};
+    }
+    s.neighbours.resize(adjacency.size());
+    s.rest_lengths.resize(adjacency.size());
+    for (std::size_t v = 0; v < n; ++v) {
+        std::sort(adjacency.begin() + s.offsets[v], adjacency.begin() + s.offsets[v + 1]);
+        for (std::uint32_t a = s.offsets[v]; a < s.offsets[v + 1]; ++a) {
+            s.neighbours[a] = adjacency[a].first;
+            s.rest_lengths[a] = adjacency[a].second;
+        }
+    }
+    return s;
+}
+
+}  // namespace simffd

@@ -1,0 +1,132 @@
+#include <simffd/deformer.hpp>
+
+#include <cmath>
+#include <string>
+
+#include <simffd/detail/shared_math.hpp>
+#include <simffd/error.hpp>
+#include <simffd/tets.hpp>
+
+namespace simffd {
+
+void validate_settings(const DeformerSettings& s) {
+    if (s.model != Model::match && s.model != Model::sheet) throw Error("unknown model");
+    validate_match_params(s.match);
+    validate_sheet_params(s.sheet);
+    validate_relax_params(s.relax);
+    if (!(s.padding >= 0.0f && s.padding <= 10.0f))
+        throw Error("padding must be within 0..10, got " + std::to_string(s.padding));
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r)
+            if (!std::isfinite(s.object_to_world[c][r]))
+                throw Error("object_to_world must be finite");
+    if (!(std::abs(glm::determinant(glm::mat3(s.object_to_world))) > 0.0f))
+        throw Error("object_to_world must be invertible");
+    if (s.threads < 0) throw Error("threads must be >= 0 (0 = hardware concurrency)");
+}
+
+Binding make_binding(const MeshView& mesh, const DeformerSettings& s) {
+    validate_mesh(mesh);
+    validate_settings(s);
+    Binding b;
+    b.model = s.model;
+    const glm::ivec3 cells = s.model == Model::match ? glm::ivec3(1, 1, s.match.cells)
+                                                     : glm::ivec3(s.sheet.cells_x, s.sheet.cells_y, 1);
+    if (s.explicit_frame)
+        b.lattice = fit_lattice(mesh, s.frame, cells, s.padding);
+    else if (s.model == Model::match)
+        b.lattice = fit_match_lattice(mesh, cells.z, s.padding);
+    else
+        b.lattice = fit_sheet_lattice(mesh, cells.x, cells.y, s.padding);
+    b.rest_lattice = b.lattice.rest_vertices();
+    b.faces = bin_triangles(mesh, b.lattice, s.model);
+    b.springs = build_springs(b.lattice);
+    b.pinned = s.model == Model::match ? match_pinned(b.lattice, s.match.anchor)
+                                       : std::vector<std::uint8_t>(b.lattice.vertex_count(), 0);
+    return b;
+}
+
+namespace {
+
+Mesh copy_mesh(const MeshView& view) {
+    validate_mesh(view);
+    Mesh m;
+    m.positions.resize(view.vertex_count);
+    for (std::size_t v = 0; v < view.vertex_count; ++v) m.positions[v] = view.position(v);
+    if (view.normals) {
+        m.normals.resize(view.vertex_count);
+        for (std::size_t v = 0; v < view.vertex_count; ++v) m.normals[v] = view.normal(v);
+    } else {
+        m.indices.assign(view.indices, view.indices + view.index_count);
+        compute_vertex_normals(m);
+    }
+    m.indices.assign(view.indices, view.indices + view.index_count);
+    return m;
+}
+
+}  // namespace
+
+CpuDeformer::CpuDeformer(const MeshView& mesh, const DeformerSettings& settings)
+    : settings_(settings), rest_(copy_mesh(mesh)), binding_(make_binding(rest_.view(), settings)) {
+    reset();
+}
+
+void CpuDeformer::reset() {
+    const std::size_t cells = binding_.lattice.cell_count();
+    stages_.face_values.assign(binding_.faces.face_count(), glm::vec4(0.0f));
+    stages_.drive.assign(cells, glm::vec2(0.0f));
+    stages_.state.assign(cells, glm::vec2(0.0f));
+    stages_.lattice_deformed = binding_.rest_lattice;
+    stages_.lattice_relaxed = binding_.rest_lattice;
+    stages_.positions = rest_.positions;
+    stages_.normals = rest_.normals;
+    stats_ = StepStats{};
+}
+
+void CpuDeformer::step(const FieldsView& fields, float dt) {
+    if (!(std::isfinite(dt) && dt > 0.0f))
+        throw Error("step: dt must be > 0 and finite, got " + std::to_string(dt));
+    const MeshView mesh = rest_.view();
+    const Lattice& lattice = binding_.lattice;
+
+    // 1. Per-face averaging.
+    average_faces(binding_.faces, mesh, fields, stages_.face_values);
+
+    // 2. Per-cell drive and accumulation.
+    const bool is_match = binding_.model == Model::match;
+    const float limit = is_match ? settings_.match.max_angle : settings_.sheet.max_fold;
+    const bool instantaneous = is_match ? settings_.match.instantaneous : settings_.sheet.instantaneous;
+    if (is_match)
+        match_drive(lattice, stages_.face_values, settings_.match, stages_.drive);
+    else
+        sheet_drive(lattice, stages_.face_values, settings_.sheet, stages_.drive);
+    for (std::size_t c = 0; c < stages_.state.size(); ++c)
+        for (int a = 0; a < 2; ++a)
+            stages_.state[c][a] = shared::simffd_accumulate(stages_.state[c][a], stages_.drive[c][a],
+                                                            dt, limit, instantaneous);
+
+    // 3. Lattice deformation, from the rest lattice and the accumulated state.
+    if (is_match)
+        match_lattice(lattice, stages_.state, settings_.match.anchor, stages_.lattice_deformed);
+    else
+        sheet_lattice(lattice, stages_.state, settings_.sheet, stages_.lattice_deformed,
+                      settings_.threads);
+
+    // 4. Strain-limiting relaxation.
+    stats_.max_stretch_before = max_stretch(binding_.springs, stages_.lattice_deformed);
+    stages_.lattice_relaxed = stages_.lattice_deformed;
+    relax(binding_.springs, binding_.pinned, stages_.lattice_relaxed, settings_.relax, settings_.threads);
+    stats_.max_stretch_after = max_stretch(binding_.springs, stages_.lattice_relaxed);
+    stats_.inverted_tets = count_inverted_tets(lattice, stages_.lattice_relaxed);
+
+    // 5. Per-vertex tetrahedral interpolation.
+    VertexOutput out;
+    out.positions = &stages_.positions[0].x;
+    out.position_stride = sizeof(glm::vec3);
+    out.normals = &stages_.normals[0].x;
+    out.normal_stride = sizeof(glm::vec3);
+    apply_deformation(lattice, stages_.lattice_relaxed, mesh, out, settings_.object_to_world,
+                      settings_.threads);
+}
+
+}  // namespace simffd

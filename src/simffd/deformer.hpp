@@ -1,0 +1,103 @@
+// One step of simulation-guided FFD (DESIGN §7) behind one interface, so a caller swaps the
+// CPU reference and the Vulkan backend without changing code (OpenSubdiv's evaluators).
+#pragma once
+
+#include <cstddef>
+#include <memory>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include <simffd/binding.hpp>
+#include <simffd/fields.hpp>
+#include <simffd/lattice.hpp>
+#include <simffd/match.hpp>
+#include <simffd/mesh.hpp>
+#include <simffd/relax.hpp>
+#include <simffd/sheet.hpp>
+
+namespace simffd {
+
+// Everything that configures a deformer. Units: lengths in mesh units, time in seconds.
+struct DeformerSettings {
+    Model model = Model::match;
+    MatchParams match;
+    SheetParams sheet;
+    RelaxParams relax;
+    float padding = 0.01f;           // lattice padding, fraction of the largest extent
+    bool explicit_frame = false;     // fit in `frame` (resolution from the model's params)
+    Frame frame;
+    glm::mat4 object_to_world{1.0f}; // applied on top of the deformation (DESIGN §1)
+    int threads = 0;                 // CPU threads, 0 = hardware concurrency
+};
+
+// Throws simffd::Error for any parameter out of its documented range.
+void validate_settings(const DeformerSettings& settings);
+
+// What is built once per mesh: the fitted lattice and the tables every step gathers over.
+struct Binding {
+    Model model = Model::match;
+    Lattice lattice;
+    std::vector<glm::vec3> rest_lattice;
+    FaceBins faces;
+    Springs springs;
+    std::vector<std::uint8_t> pinned;  // per lattice vertex
+};
+// Validates mesh and settings, fits the lattice, bins triangles, builds springs.
+Binding make_binding(const MeshView& mesh, const DeformerSettings& settings);
+
+// Every stage's output of the latest step (DESIGN §7), in the same layout for both backends.
+struct StageData {
+    std::vector<glm::vec4> face_values;     // per proxy face: (T, dP/dt, area, 0)
+    std::vector<glm::vec2> drive;           // per cell: match (D_x pair, D_y pair); sheet (D, 0)
+    std::vector<glm::vec2> state;           // per cell: accumulated bend θ / fold A, same layout
+    std::vector<glm::vec3> lattice_deformed;  // before relaxation
+    std::vector<glm::vec3> lattice_relaxed;   // after relaxation
+    std::vector<glm::vec3> positions;       // per mesh vertex, world space
+    std::vector<glm::vec3> normals;
+};
+
+struct StepStats {
+    float max_stretch_before = 1.0f;  // worst spring L/L0 before relaxation
+    float max_stretch_after = 1.0f;   // ... and after (DESIGN §6: reported every step)
+    std::size_t inverted_tets = 0;    // tets of the relaxed lattice with det F <= 0
+};
+
+class Deformer {
+public:
+    virtual ~Deformer() = default;
+    // Runs every stage once with these fields; dt > 0 and finite (seconds).
+    virtual void step(const FieldsView& fields, float dt) = 0;
+    // Clears the accumulated state: the next step starts from the rest shape.
+    virtual void reset() = 0;
+    // Copies every stage's latest output into `out` (a GPU backend reads back).
+    virtual void read_stages(StageData& out) = 0;
+    virtual StepStats stats() const = 0;
+    virtual const Binding& binding() const = 0;
+};
+
+// The reference backend: plain loops, the same formulas as the shaders.
+class CpuDeformer final : public Deformer {
+public:
+    // Copies the mesh (the view need not outlive the deformer).
+    CpuDeformer(const MeshView& mesh, const DeformerSettings& settings);
+
+    void step(const FieldsView& fields, float dt) override;
+    void reset() override;
+    void read_stages(StageData& out) override { out = stages_; }
+    StepStats stats() const override { return stats_; }
+    const Binding& binding() const override { return binding_; }
+
+    const StageData& stages() const { return stages_; }
+    const DeformerSettings& settings() const { return settings_; }
+    MeshView rest_mesh() const { return rest_.view(); }
+
+private:
+    DeformerSettings settings_;
+    Mesh rest_;
+    Binding binding_;
+    StageData stages_;
+    StepStats stats_;
+};
+
+}  // namespace simffd

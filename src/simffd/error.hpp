@@ -1,0 +1,15 @@
+// simffd's one error type: every precondition the library checks throws simffd::Error
+// with a message that names the problem and, where there is one, the first bad index.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace simffd {
+
+class Error : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+}  // namespace simffd

@@ -1,0 +1,95 @@
+#include <simffd/match.hpp>
+
+#include <cmath>
+#include <string>
+
+#include <simffd/binding.hpp>
+#include <simffd/detail/shared_math.hpp>
+#include <simffd/error.hpp>
+
+namespace simffd {
+
+void validate_match_params(const MatchParams& p) {
+    if (p.cells < 1 || p.cells > kMaxCellsPerAxis)
+        throw Error("match: cells must be within 1.." + std::to_string(kMaxCellsPerAxis) +
+                    ", got " + std::to_string(p.cells));
+    for (float v : {p.alpha, p.beta, p.temperature_threshold, p.pyrolysis_threshold, p.max_angle})
+        if (!std::isfinite(v)) throw Error("match: parameters must be finite");
+    if (p.max_angle < 0.0f) throw Error("match: max_angle must be >= 0 (0 = no clamp)");
+}
+
+void match_drive(const Lattice& l, std::span<const glm::vec4> face_values,
+                 const MatchParams& p, std::vector<glm::vec2>& drive) {
+    if (face_values.size() != proxy_face_count(l, Model::match))
+        throw Error("match: face value count does not match the lattice");
+    drive.assign(std::size_t(l.cells.z), glm::vec2(0.0f));
+    for (int k = 0; k < l.cells.z; ++k) {
+        const glm::vec4* f = &face_values[4 * std::size_t(k)];
+        drive[k].x = shared::simffd_drive(f[kPlusX], f[kMinusX], p.alpha, p.beta,
+                                          p.temperature_threshold, p.pyrolysis_threshold);
+        drive[k].y = shared::simffd_drive(f[kPlusY], f[kMinusY], p.alpha, p.beta,
+                                          p.temperature_threshold, p.pyrolysis_threshold);
+    }
+}
+
+glm::vec3 match_rotation_vector(const Lattice& l, glm::vec2 bend) {
+    // A positive (+y,−y) drive turns the far part toward +y: a rotation about e_x by −θy
+    // takes e_z toward +e_y. A positive (+x,−x) drive: about e_y by +θx takes e_z to +e_x.
+    return -bend.y * l.frame.x + bend.x * l.frame.y;
+}
+
+int anchor_slice(const Lattice& l, Anchor anchor) {
+    switch (anchor) {
+        case Anchor::start: return 0;
+        case Anchor::end: return l.cells.z;
+        case Anchor::middle: return l.cells.z / 2;
+    }
+    return 0;
+}
+
+std::vector<std::uint8_t> match_pinned(const Lattice& l, Anchor anchor) {
+    std::vector<std::uint8_t> pinned(l.vertex_count(), 0);
+    const int a = anchor_slice(l, anchor);
+    for (int j = 0; j <= l.cells.y; ++j)
+        for (int i = 0; i <= l.cells.x; ++i) pinned[l.vertex_index(i, j, a)] = 1;
+    return pinned;
+}
+
+void match_lattice(const Lattice& l, std::span<const glm::vec2> bend, Anchor anchor,
+                   std::vector<glm::vec3>& deformed) {
+    const int n = l.cells.z;
+    if (bend.size() != std::size_t(n)) throw Error("match: one bend per cell is needed");
+    deformed = l.rest_vertices();
+    // Slice s moves by the rigid map x ↦ A·x + b, composed cell by cell outward from the
+    // anchor: M_s = M_{s∓1} ∘ T_k with T_k(p) = c_k + R_k·(p − c_k).
+    auto move_slice = [&](int s, const glm::mat3& A, glm::vec3 b) {
+        for (int j = 0; j <= l.cells.y; ++j)
+            for (int i = 0; i <= l.cells.x; ++i) {
+                glm::vec3& x = deformed[l.vertex_index(i, j, s)];
+                x = A * x + b;
+            }
+    };
+    auto compose = [&](glm::mat3& A, glm::vec3& b, int cell, float sign) {
+        const glm::vec3 c = l.cell_center(0, 0, cell) +
+                            (0.5f * float(l.cells.x - 1) * l.cell_size().x) * l.frame.x +
+                            (0.5f * float(l.cells.y - 1) * l.cell_size().y) * l.frame.y;
+        const glm::mat3 R = shared::simffd_rotation(sign * match_rotation_vector(l, bend[cell]));
+        b = A * (c - R * c) + b;
+        A = A * R;
+    };
+    const int a = anchor_slice(l, anchor);
+    glm::mat3 A(1.0f);
+    glm::vec3 b(0.0f);
+    for (int s = a + 1; s <= n; ++s) {
+        compose(A, b, s - 1, 1.0f);
+        move_slice(s, A, b);
+    }
+    A = glm::mat3(1.0f);
+    b = glm::vec3(0.0f);
+    for (int s = a - 1; s >= 0; --s) {
+        compose(A, b, s, -1.0f);
+        move_slice(s, A, b);
+    }
+}
+
+}  // namespace simffd

@@ -1,0 +1,51 @@
+// Match bending (paper §4, eq. 1–3; DESIGN §4): per-cell drive from opposing faces, an
+// accumulated bend per cell, and the kinematic chain that builds the bent 1×1×N lattice.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include <simffd/lattice.hpp>
+
+namespace simffd {
+
+// Which cross-section slice stays put: the held end (`start`, slice 0), the other end, or
+// the middle slice N/2 (rotation applied to both sides: a hot top lifts both ends).
+enum class Anchor { start, end, middle };
+
+struct MatchParams {
+    int cells = 20;                       // N of the 1×1×N lattice (paper default)
+    float alpha = 4e-4f;                  // rad/s per kelvin of T_i − T_j
+    float beta = 0.5f;                    // rad/s per (1/s) of dP/dt_i − dP/dt_j
+    float temperature_threshold = 550.0f; // K: both faces at least this hot
+    float pyrolysis_threshold = 1e-3f;    // 1/s: both faces at least this active
+    float max_angle = 0.0f;               // rad per cell and axis; 0 = no clamp
+    bool instantaneous = false;           // θ = D instead of θ += D·dt (tests, art)
+    Anchor anchor = Anchor::start;
+};
+
+// Throws simffd::Error for a parameter out of range (cells outside 1..kMaxCellsPerAxis,
+// non-finite values, negative thresholds are allowed, negative max_angle is not).
+void validate_match_params(const MatchParams& params);
+
+// Per cell k: (D of the (+x,−x) pair, D of the (+y,−y) pair) from the proxy-face values.
+void match_drive(const Lattice& lattice, std::span<const glm::vec4> face_values,
+                 const MatchParams& params, std::vector<glm::vec2>& drive);
+
+// Rotation vector of cell k in world axes from its accumulated bend θ = (θx, θy):
+// ω = −θy·e_x + θx·e_y, so the part beyond the cell turns toward the hotter face.
+glm::vec3 match_rotation_vector(const Lattice& lattice, glm::vec2 bend);
+
+// The bent lattice: slices built outward from the anchor slice by the chain of per-cell
+// rotations about the rest cell centres (DESIGN §4). Each slice moves rigidly.
+void match_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,
+                   std::vector<glm::vec3>& deformed);
+
+// The anchor slice index, and a per-lattice-vertex pin mask (1 on the anchor slice).
+int anchor_slice(const Lattice& lattice, Anchor anchor);
+std::vector<std::uint8_t> match_pinned(const Lattice& lattice, Anchor anchor);
+
+}  // namespace simffd

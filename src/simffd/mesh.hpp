@@ -1,0 +1,62 @@
+// Meshes as the caller's data (meshoptimizer style): strided float positions/normals and
+// uint32 triangle indices the caller owns, plus procedural test meshes that simffd owns.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace simffd {
+
+// A read-only view of a triangle mesh. Strides are in bytes, at least 3 floats and a
+// multiple of 4. `normals` may be null. The data must outlive every call that takes the view.
+struct MeshView {
+    const float* positions = nullptr;
+    std::size_t vertex_count = 0;
+    std::size_t position_stride = 3 * sizeof(float);
+    const float* normals = nullptr;
+    std::size_t normal_stride = 3 * sizeof(float);
+    const std::uint32_t* indices = nullptr;
+    std::size_t index_count = 0;  // 3 per triangle
+
+    std::size_t triangle_count() const { return index_count / 3; }
+    glm::vec3 position(std::size_t v) const { return load(positions, position_stride, v); }
+    glm::vec3 normal(std::size_t v) const { return load(normals, normal_stride, v); }
+
+private:
+    static glm::vec3 load(const float* base, std::size_t stride, std::size_t v) {
+        const float* p = reinterpret_cast<const float*>(
+            reinterpret_cast<const unsigned char*>(base) + v * stride);
+        return {p[0], p[1], p[2]};
+    }
+};
+
+// Throws simffd::Error unless the view is usable: non-empty, strides valid, index count a
+// multiple of 3, every index < vertex_count, positions (and normals) finite, at least one
+// triangle with non-zero area. The message names the first offending index.
+void validate_mesh(const MeshView& mesh);
+
+// A mesh simffd owns (procedural meshes, loaded files, test data).
+struct Mesh {
+    std::vector<glm::vec3> positions;
+    std::vector<glm::vec3> normals;  // empty or one per position
+    std::vector<std::uint32_t> indices;
+
+    MeshView view() const;
+};
+
+// Area-weighted smooth vertex normals; replaces mesh.normals.
+void compute_vertex_normals(Mesh& mesh);
+
+// A matchstick lying along +x (head at +x, world up +z): a 5 × 0.22 × 0.22 box (units: cm)
+// whose last 12% swells into a rounded head, a closed solid with about `target_vertices`
+// vertices (at least ~100).
+Mesh make_matchstick(std::size_t target_vertices);
+
+// A sheet of paper in the xy plane: 8 × 6 × 0.02 (cm), a closed thin box with about
+// `target_vertices` vertices (at least ~16).
+Mesh make_sheet(std::size_t target_vertices);
+
+}  // namespace simffd
