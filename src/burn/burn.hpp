@@ -32,7 +32,7 @@ struct BurnParams {
     float ambient_temperature = 293.15f;  // K
     float initial_fuel = 1.0f;            // fraction of burnable material, 0..1
     float fuel_noise = 0.1f;              // relative per-vertex fuel variation (seeded hash)
-    float diffusivity = 0.01f;            // units²/s, surface heat diffusion
+    float diffusivity = 0.004f;           // units²/s, surface heat diffusion
     float cooling_rate = 0.12f;           // 1/s, Newton cooling toward ambient
     // Pyrolysis: dP/dt = A·exp(−Ea/(R·T))·fuel when T >= ignition_temperature.
     float ignition_temperature = 520.0f;  // K
@@ -41,22 +41,27 @@ struct BurnParams {
     float gas_constant = 8.314f;          // R, J/(mol·K)
     float char_fuel = 0.02f;              // fuel at or below which a vertex is charred
     float combustion_heat = 150.0f;       // K per unit of fuel burnt, released in place
-    // The flame plume: a burning vertex at rate r is a source of strength r / reference_rate;
-    // a receiver at offset (dx, dy, dz) gets exposure strength·K, with
-    //   K = exp(−dz/plume_rise)·(w0/w)²·exp(−(dx²+dy²)/(2w²)),  w = w0 + plume_spread·dz  (dz >= 0)
-    //   K = exp(dz/plume_drop)·exp(−(dx²+dy²)/(2w0²))                                  (dz < 0)
-    // with w0 = plume_radius; the exposure E = 1 − exp(−ΣK) heats at
+    // The flame plume. A burning vertex of (rest) area a and rate r is a source of strength
+    // plume_strength·a·r/plume_reference_rate; sources are clustered in world cells. At
+    // offset (dx, dy, dz) from a source a vertex receives strength·K, with
+    //   dz >= 0: K = exp(−dz/plume_rise)·(w0/w)²·exp(−(dx²+dy²)/(2w²)),  w = w0 + plume_spread·dz
+    //   dz <  0: K = exp(dz/plume_drop)·exp(−(dx²+dy²)/(2w0²))
+    // (w0 = plume_radius): the flame rises, so what is above a burning region is bathed in
+    // it and what is below barely feels it. The exposure E = 1 − exp(−ΣK) heats at
     //   dT/dt = flame_heat_transfer·E·(flame_temperature − T).
     float flame_temperature = 1150.0f;    // K
     float flame_heat_transfer = 0.6f;     // 1/s at full exposure
+    float plume_strength = 2.5f;          // 1/units²
+    float plume_reference_rate = 0.1f;    // 1/s
     float plume_radius = 0.25f;           // units: horizontal width at the source
     float plume_spread = 0.25f;           // widening per unit of height
     float plume_rise = 1.5f;              // units: decay length above the source
-    float plume_drop = 0.04f;             // units: decay length below the source
-    float plume_reference_rate = 0.1f;    // 1/s
-    float emitter_cell = 0.0f;            // units: sources are clustered in cells this big;
-                                          // 0 = plume_radius / 2
-    // Explicit diffusion: substeps so that dt_sub·diffusivity·max_i Σ_j w_ij <= stability.
+    float plume_drop = 0.05f;             // units: decay length below the source
+    float emitter_cell = 0.0f;            // units: source clustering; 0 = plume_radius / 2
+    // Time stepping: pyrolysis, flame, igniter and cooling every reaction_step seconds at
+    // most; explicit diffusion substeps inside each so that
+    // dt_sub·diffusivity·max_i Σ_j w_ij <= stability (w_ij = 1/L², L the rest edge length).
+    float reaction_step = 0.05f;          // s
     float stability = 0.45f;
     int max_substeps = 4096;
     int threads = 0;                      // 0 = hardware concurrency; results do not depend on it
@@ -87,7 +92,7 @@ struct BurnStats {
     float burning_fraction = 0.0f;    // vertices with dP/dt > 0
     float charred_fraction = 0.0f;
     float fuel_left = 0.0f;           // mean fuel
-    int substeps = 0;                 // diffusion substeps of the latest step
+    int substeps = 0;                 // diffusion substeps of the latest step (all)
 };
 
 class BurnSim {
@@ -132,7 +137,7 @@ private:
     std::vector<float> adj_weights_;
     float max_weight_sum_ = 0.0f;
     // State per node.
-    std::vector<float> T_, fuel_, fuel0_, T_scratch_, exposure_, igniter_, rate_;
+    std::vector<float> area_, T_, fuel_, fuel0_, T_scratch_, exposure_, igniter_, rate_;
     std::vector<std::uint8_t> charred_;
     std::vector<glm::vec3> node_world_;
     // Outputs per original vertex.

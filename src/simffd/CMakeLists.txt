@@ -4,6 +4,7 @@ add_library(simffd_core
     binding.cpp
     deformer.cpp
     fields.cpp
+    inverse.cpp
     lattice.cpp
     match.cpp
     mesh.cpp

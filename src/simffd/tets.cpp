@@ -111,27 +111,81 @@ glm::vec3 deform_normal(const Lattice& l, std::span<const glm::vec3> deformed,
                                         edges_of(deformed, loc.vertices), rest_normal);
 }
 
+namespace {
+
+// What the apply loop needs, prepared once per call from the (small) lattice: the deformed
+// lattice already in world space (barycentric weights sum to 1, so the affine
+// object-to-world map commutes with interpolation), and per tetrahedron the world normal
+// matrix N·cof(F), so the per-vertex work is a table look-up and two small products.
+struct PreparedLattice {
+    glm::vec3 origin;
+    glm::mat3 world_to_grid;  // rows e_a / h_a
+    glm::ivec3 cells;
+    std::uint32_t corner_step[8];
+    std::vector<glm::vec3> world;
+    std::vector<glm::mat3> normal_matrices;  // per tet, cell-major
+};
+
+PreparedLattice prepare(const Lattice& l, std::span<const glm::vec3> deformed,
+                        const glm::mat4& object_to_world, bool normals) {
+    PreparedLattice p;
+    p.origin = l.frame.origin;
+    const glm::vec3 h = l.cell_size();
+    p.world_to_grid = glm::transpose(glm::mat3(l.frame.x / h.x, l.frame.y / h.y, l.frame.z / h.z));
+    p.cells = l.cells;
+    for (int c = 0; c < 8; ++c) {
+        glm::ivec3 o = shared::simffd_corner_offset(c);
+        p.corner_step[c] = l.vertex_index(o.x, o.y, o.z);
+    }
+    const glm::mat3 linear(object_to_world);
+    const glm::vec3 translation(object_to_world[3]);
+    p.world.resize(deformed.size());
+    for (std::size_t v = 0; v < deformed.size(); ++v) p.world[v] = linear * deformed[v] + translation;
+    if (!normals) return p;
+    const glm::mat3 normal_world = glm::transpose(glm::inverse(linear));
+    p.normal_matrices.resize(l.cell_count() * kTetsPerCell);
+    std::size_t t = 0;
+    for (int k = 0; k < l.cells.z; ++k)
+        for (int j = 0; j < l.cells.y; ++j)
+            for (int i = 0; i < l.cells.x; ++i)
+                for (int tet = 0; tet < kTetsPerCell; ++tet, ++t) {
+                    glm::uvec4 v = tet_vertices(l, {i, j, k}, tet);
+                    const glm::mat3 rest = rest_edges_of(l, v), def = edges_of(deformed, v);
+                    // cof(F) = cof(D')·Dᵀ/det(D); only its direction matters for normals.
+                    glm::mat3 cof_def(glm::cross(def[1], def[2]), glm::cross(def[2], def[0]),
+                                      glm::cross(def[0], def[1]));
+                    glm::mat3 m = cof_def * glm::transpose(rest);
+                    if (glm::determinant(rest) < 0.0f) m = -m;
+                    p.normal_matrices[t] = normal_world * m;
+                }
+    return p;
+}
+
+}  // namespace
+
 void apply_deformation(const Lattice& l, std::span<const glm::vec3> deformed,
                        const MeshView& mesh, const VertexOutput& out,
                        const glm::mat4& object_to_world, int threads) {
     check_deformed(l, deformed);
     check_output(out);
     const bool normals = out.normals != nullptr && mesh.normals != nullptr;
-    const glm::mat3 linear(object_to_world);
-    const glm::vec3 translation(object_to_world[3]);
-    const glm::mat3 normal_matrix = glm::transpose(glm::inverse(linear));
+    const PreparedLattice p = prepare(l, deformed, object_to_world, normals);
     detail::parallel_for(mesh.vertex_count, threads, [&](std::size_t begin, std::size_t end) {
         for (std::size_t v = begin; v < end; ++v) {
-            PointLocation loc = locate_point(l, mesh.position(v));
-            glm::vec3 p = interpolate(deformed, loc.vertices, loc.weights);
-            store(out.positions, out.position_stride, v, linear * p + translation);
+            const glm::vec3 grid = p.world_to_grid * (mesh.position(v) - p.origin);
+            const CellCoords cc = cell_of(l, grid);
+            const int parity = (cc.cell.x + cc.cell.y + cc.cell.z) & 1;
+            const TetPick pick = shared::simffd_pick_tet(cc.local, parity);
+            const std::uint32_t base = l.vertex_index(cc.cell.x, cc.cell.y, cc.cell.z);
+            glm::vec3 x(0.0f);
+            for (int a = 0; a < 4; ++a) x += p.world[base + p.corner_step[pick.corners[a]]] * pick.weights[a];
+            store(out.positions, out.position_stride, v, x);
             if (normals) {
-                glm::vec3 n = shared::simffd_deform_normal(rest_edges_of(l, loc.vertices),
-                                                           edges_of(deformed, loc.vertices),
-                                                           mesh.normal(v));
-                glm::vec3 nw = normal_matrix * n;
-                float len = glm::length(nw);
-                store(out.normals, out.normal_stride, v, len > 0.0f ? nw / len : nw);
+                const std::size_t tet =
+                    std::size_t(l.cell_index(cc.cell.x, cc.cell.y, cc.cell.z)) * kTetsPerCell + std::size_t(pick.tet);
+                glm::vec3 n = p.normal_matrices[tet] * mesh.normal(v);
+                const float len2 = glm::dot(n, n);
+                store(out.normals, out.normal_stride, v, len2 > 0.0f ? n / std::sqrt(len2) : glm::vec3(0.0f));
             }
         }
     });

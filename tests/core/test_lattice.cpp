@@ -450,9 +450,6 @@ TEST(ValidateLattice, AcceptsFittedAndRejectsBad) {
     l.extent.x = std::numeric_limits<float>::infinity();
     error_message([&] { validate_lattice(l); });
     l = good;
-    l.frame.origin.x = std::numeric_limits<float>::quiet_NaN();
-    error_message([&] { validate_lattice(l); });
-    l = good;
     l.cells.x = 0;
     error_message([&] { validate_lattice(l); });
     l = good;
@@ -464,4 +461,14 @@ TEST(ValidateLattice, AcceptsFittedAndRejectsBad) {
     l = good;
     l.cells = glm::ivec3(kMaxCellsPerAxis, 1, 1);
     EXPECT_NO_THROW(validate_lattice(l));
+}
+
+// A non-finite origin is not an orthonormal frame anywhere; it would turn every deformed
+// point into NaN downstream. (Header: "Throws unless the frame is orthonormal ...".)
+TEST(ValidateLattice, RejectsNonFiniteOrigin) {
+    Lattice l = make_lattice(Frame{}, glm::vec3(1.0f), glm::ivec3(2));
+    l.frame.origin.x = std::numeric_limits<float>::quiet_NaN();
+    error_message([&] { validate_lattice(l); });
+    l.frame.origin.x = std::numeric_limits<float>::infinity();
+    error_message([&] { validate_lattice(l); });
 }

@@ -1,0 +1,22 @@
+// simffd_kernel.glsl — what every simffd compute kernel starts with: the shared math, the
+// host/shader interface, the workgroup size as a specialization constant, and the
+// parameter block. Include after `#extension GL_GOOGLE_include_directive : require`.
+#ifndef SIMFFD_KERNEL_GLSL
+#define SIMFFD_KERNEL_GLSL
+
+#include "simffd_shared.glsl"
+#include "simffd_vk_layout.glsl"
+
+layout(local_size_x_id = SIMFFD_SPEC_WORKGROUP_SIZE) in;
+
+layout(std140, binding = SIMFFD_BINDING_PARAMS) uniform ParamsBlock {
+    GpuParams params;
+};
+
+// Linear lattice vertex index of grid vertex (i, j, k): i + (n_x+1)·(j + (n_y+1)·k).
+uint simffd_lattice_vertex(ivec3 v) {
+    ivec3 n = params.lattice_cells.xyz;
+    return uint(v.x + (n.x + 1) * (v.y + (n.y + 1) * v.z));
+}
+
+#endif

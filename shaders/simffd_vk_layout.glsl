@@ -1,0 +1,123 @@
+// simffd_vk_layout.glsl — the interface between the Vulkan host code and the compute
+// kernels: binding numbers, push constants and the parameter block, written once and
+// included verbatim by the shaders (GLSL) and by src/simffd/vulkan/layout.hpp (C++/GLM).
+//
+// Rules: push-constant structs hold only 4-byte scalars (uint/int/float), the parameter
+// block only vec4/ivec4/uvec4/mat4, so std430/std140 and the C++ layout agree member for
+// member (the host static_asserts the sizes). Everything lives in descriptor set 0.
+#ifndef SIMFFD_VK_LAYOUT_GLSL
+#define SIMFFD_VK_LAYOUT_GLSL
+
+// Specialization constant id of every kernel's workgroup size (local_size_x).
+const int SIMFFD_SPEC_WORKGROUP_SIZE = 0;
+
+// Binding of the parameter block (a uniform buffer) in every kernel that reads it.
+const int SIMFFD_BINDING_PARAMS = 0;
+
+// average.comp — per proxy face, gathered over its CSR bin entries (DESIGN §3).
+const int SIMFFD_AVERAGE_FACE_OFFSETS = 1;  // uint[face_count + 1]
+const int SIMFFD_AVERAGE_BIN_ENTRIES = 2;   // uvec4 (triangle, v0, v1, v2), one chunk
+const int SIMFFD_AVERAGE_BIN_AREAS = 3;     // float, one chunk
+const int SIMFFD_AVERAGE_TEMPERATURE = 4;   // float per vertex or triangle
+const int SIMFFD_AVERAGE_PYROLYSIS = 5;     // float per vertex or triangle
+const int SIMFFD_AVERAGE_FACE_VALUES = 6;   // vec4 per face: running sums, then means
+
+// drive.comp — per cell D and the accumulated state (DESIGN §4, §5).
+const int SIMFFD_DRIVE_FACE_VALUES = 1;     // vec4 per face
+const int SIMFFD_DRIVE_DRIVE = 2;           // vec2 per cell
+const int SIMFFD_DRIVE_STATE = 3;           // vec2 per cell, read and written
+
+// match_lattice.comp and sheet_lattice.comp — the deformed lattice from the state.
+const int SIMFFD_LATTICE_STATE = 1;         // vec2 per cell
+const int SIMFFD_LATTICE_REST = 2;          // vec4 per lattice vertex
+const int SIMFFD_LATTICE_PIVOTS = 3;        // vec4 per cell: sheet cell centre / match pivot
+const int SIMFFD_LATTICE_DEFORMED = 4;      // vec4 per lattice vertex, written
+
+// relax.comp — one Jacobi iteration, in → out (DESIGN §6).
+const int SIMFFD_RELAX_OFFSETS = 1;         // uint[lattice vertices + 1]
+const int SIMFFD_RELAX_NEIGHBOURS = 2;      // uint
+const int SIMFFD_RELAX_REST_LENGTHS = 3;    // float
+const int SIMFFD_RELAX_PINNED = 4;          // uint per lattice vertex
+const int SIMFFD_RELAX_IN = 5;              // vec4 per lattice vertex
+const int SIMFFD_RELAX_OUT = 6;             // vec4 per lattice vertex
+
+// stats.comp — worst stretch before/after relaxation and inverted tets.
+const int SIMFFD_STATS_EDGES = 1;           // uvec2 per spring
+const int SIMFFD_STATS_EDGE_REST_LENGTHS = 2;
+const int SIMFFD_STATS_REST = 3;            // vec4 per lattice vertex
+const int SIMFFD_STATS_BEFORE = 4;          // deformed lattice
+const int SIMFFD_STATS_AFTER = 5;           // relaxed lattice
+const int SIMFFD_STATS_RESULT = 6;          // uint[4], see SIMFFD_STAT_*
+
+const int SIMFFD_STAT_MAX_STRETCH_BEFORE = 0;  // float bits (ratios are >= 0: max by uint)
+const int SIMFFD_STAT_MAX_STRETCH_AFTER = 1;
+const int SIMFFD_STAT_INVERTED_TETS = 2;
+const int SIMFFD_STAT_COUNT = 4;
+
+// apply.comp — per mesh vertex, one chunk of vertices per dispatch (DESIGN §2).
+const int SIMFFD_APPLY_REST_LATTICE = 1;    // vec4 per lattice vertex
+const int SIMFFD_APPLY_LATTICE = 2;         // vec4 per lattice vertex: the relaxed lattice
+const int SIMFFD_APPLY_REST_VERTICES = 3;   // float[6] per vertex: position, normal; chunk
+const int SIMFFD_APPLY_OUTPUT = 4;          // float words of the output buffer, chunk
+
+// Constant for a whole deformer (set once at construction), std140 uniform block.
+struct GpuParams {
+    vec4 lattice_origin;      // xyz: frame origin o
+    vec4 lattice_x;           // xyz: e_x
+    vec4 lattice_y;           // xyz: e_y
+    vec4 lattice_z;           // xyz: e_z
+    vec4 lattice_cell_size;   // xyz: h = s / n (Lattice::cell_size)
+    ivec4 lattice_cells;      // xyz: n; w: model (0 match, 1 sheet)
+    mat4 object_to_world;
+    mat4 normal_to_world;     // inverse transpose of object_to_world's upper 3x3
+    vec4 drive;               // alpha, beta, temperature threshold, pyrolysis threshold
+    vec4 accumulate;          // x: |state| limit (<= 0: none), y: instantaneous (0/1)
+    vec4 sheet_shape;         // lift λ, pull μ, falloff f (cells), 0
+    uvec4 sheet_policy;       // window shape, fold-axis policy, seed, 0
+    ivec4 match_chain;        // x: anchor slice
+    vec4 relax;               // tau, omega
+};
+
+const int SIMFFD_MODEL_MATCH = 0;
+const int SIMFFD_MODEL_SHEET = 1;
+
+struct AveragePush {
+    uint face_count;
+    uint entry_begin;         // first CSR entry of this chunk
+    uint entry_end;           // one past its last
+    uint per_triangle;        // fields per triangle (1) or per vertex (0)
+    uint temperature_base;    // first element of the temperature array in its binding
+    uint pyrolysis_base;
+    uint first_chunk;         // 1: start the sums from zero
+    uint last_chunk;          // 1: turn the sums into means
+};
+
+struct DrivePush {
+    float dt;
+    uint cell_count;
+};
+
+struct LatticePush {
+    uint vertex_count;        // lattice vertices
+    uint cell_count;
+};
+
+struct RelaxPush {
+    uint vertex_count;
+};
+
+struct StatsPush {
+    uint edge_count;
+    uint cell_count;
+};
+
+struct ApplyPush {
+    uint vertex_count;        // vertices in this chunk
+    uint output_base;         // word of this chunk's first vertex in the output binding
+    uint output_stride;       // words per vertex
+    uint position_offset;     // words
+    uint normal_offset;       // words
+    uint write_normals;       // 0/1
+};
+
+#endif

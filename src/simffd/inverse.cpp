@@ -1,0 +1,147 @@
+#include <simffd/inverse.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <simffd/detail/parallel.hpp>
+#include <simffd/error.hpp>
+#include <simffd/tets.hpp>
+
+namespace simffd {
+
+void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deformed,
+                       const glm::mat4& object_to_world, std::span<const glm::vec3> rest_points,
+                       std::span<glm::vec3> world_points, int threads) {
+    if (rest_points.size() != world_points.size())
+        throw Error("map_rest_to_world: input and output sizes differ");
+    if (rest_points.empty()) return;
+    MeshView points;
+    points.positions = &rest_points[0].x;
+    points.vertex_count = rest_points.size();
+    points.position_stride = sizeof(glm::vec3);
+    VertexOutput out;
+    out.positions = &world_points[0].x;
+    out.position_stride = sizeof(glm::vec3);
+    apply_deformation(lattice, deformed, points, out, object_to_world, threads);
+}
+
+InverseMap::InverseMap(const Lattice& l, std::span<const glm::vec3> deformed,
+                       const glm::mat4& object_to_world)
+    : world_to_object_(glm::inverse(object_to_world)), rest_(l.rest_vertices()) {
+    if (deformed.size() != l.vertex_count())
+        throw Error("InverseMap: deformed lattice size does not match the lattice");
+    const std::size_t tets = l.cell_count() * kTetsPerCell;
+    x0_.reserve(tets);
+    inverse_edges_.reserve(tets);
+    vertices_.reserve(tets);
+    std::vector<glm::vec3> lo_box, hi_box;
+    glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+    for (int k = 0; k < l.cells.z; ++k)
+        for (int j = 0; j < l.cells.y; ++j)
+            for (int i = 0; i < l.cells.x; ++i)
+                for (int t = 0; t < kTetsPerCell; ++t) {
+                    const glm::uvec4 v = tet_vertices(l, {i, j, k}, t);
+                    const glm::vec3 a = deformed[v[0]], b = deformed[v[1]], c = deformed[v[2]],
+                                    d = deformed[v[3]];
+                    const glm::mat3 edges(b - a, c - a, d - a);
+                    // A flat or inverted tet contains nothing; its inverse is never used.
+                    const float det = glm::determinant(edges);
+                    x0_.push_back(a);
+                    inverse_edges_.push_back(det != 0.0f ? glm::inverse(edges) : glm::mat3(0.0f));
+                    vertices_.push_back(v);
+                    lo_box.push_back(glm::min(glm::min(a, b), glm::min(c, d)));
+                    hi_box.push_back(glm::max(glm::max(a, b), glm::max(c, d)));
+                    lo = glm::min(lo, lo_box.back());
+                    hi = glm::max(hi, hi_box.back());
+                }
+    // About two tets per grid cell, proportioned like the deformed lattice's box.
+    const glm::vec3 size = glm::max(hi - lo, glm::vec3(1e-6f * std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z, 1e-6f})));
+    const float volume = size.x * size.y * size.z;
+    const float cell = std::cbrt(volume / std::max<float>(1.0f, float(tets) / 2.0f));
+    grid_res_ = glm::clamp(glm::ivec3(glm::ceil(size / cell)), glm::ivec3(1), glm::ivec3(256));
+    grid_lo_ = lo;
+    grid_cell_ = size / glm::vec3(grid_res_);
+    auto grid_index = [&](glm::ivec3 g) { return std::size_t(g.x + grid_res_.x * (g.y + grid_res_.y * g.z)); };
+    auto grid_of = [&](glm::vec3 p) {
+        return glm::clamp(glm::ivec3(glm::floor((p - grid_lo_) / grid_cell_)), glm::ivec3(0), grid_res_ - 1);
+    };
+    const std::size_t cells = std::size_t(grid_res_.x) * grid_res_.y * grid_res_.z;
+    grid_offsets_.assign(cells + 1, 0);
+    for (int pass = 0; pass < 2; ++pass) {
+        std::vector<std::uint32_t> fill;
+        if (pass == 1) {
+            for (std::size_t c = 0; c < cells; ++c) grid_offsets_[c + 1] += grid_offsets_[c];
+            grid_tets_.resize(grid_offsets_[cells]);
+            fill.assign(grid_offsets_.begin(), grid_offsets_.end() - 1);
+        }
+        for (std::uint32_t t = 0; t < tets; ++t) {
+            const glm::ivec3 g0 = grid_of(lo_box[t]), g1 = grid_of(hi_box[t]);
+            for (int z = g0.z; z <= g1.z; ++z)
+                for (int y = g0.y; y <= g1.y; ++y)
+                    for (int x = g0.x; x <= g1.x; ++x) {
+                        const std::size_t c = grid_index({x, y, z});
+                        if (pass == 0) ++grid_offsets_[c + 1];
+                        else grid_tets_[fill[c]++] = t;
+                    }
+        }
+    }
+}
+
+InverseMap::Hit InverseMap::locate(glm::vec3 p, bool& inside) const {
+    const float tolerance = -1e-5f;
+    const glm::ivec3 g = glm::clamp(glm::ivec3(glm::floor((p - grid_lo_) / grid_cell_)),
+                                    glm::ivec3(0), grid_res_ - 1);
+    // Search the point's grid cell, then rings around it until some tet is a candidate.
+    Hit best{0, glm::vec4(0.0f)};
+    float best_min = -std::numeric_limits<float>::max();
+    bool found_any = false;
+    const int max_ring = std::max({grid_res_.x, grid_res_.y, grid_res_.z});
+    for (int ring = 0; ring <= max_ring && !found_any; ++ring) {
+        for (int z = g.z - ring; z <= g.z + ring; ++z)
+            for (int y = g.y - ring; y <= g.y + ring; ++y)
+                for (int x = g.x - ring; x <= g.x + ring; ++x) {
+                    if (std::max({std::abs(x - g.x), std::abs(y - g.y), std::abs(z - g.z)}) != ring) continue;
+                    if (x < 0 || y < 0 || z < 0 || x >= grid_res_.x || y >= grid_res_.y || z >= grid_res_.z) continue;
+                    const std::size_t c = std::size_t(x + grid_res_.x * (y + grid_res_.y * z));
+                    for (std::uint32_t e = grid_offsets_[c]; e < grid_offsets_[c + 1]; ++e) {
+                        const std::uint32_t t = grid_tets_[e];
+                        const glm::vec3 l = inverse_edges_[t] * (p - x0_[t]);
+                        const glm::vec4 w(1.0f - l.x - l.y - l.z, l.x, l.y, l.z);
+                        const float m = std::min({w.x, w.y, w.z, w.w});
+                        found_any = true;
+                        // Ties (shared faces) go to the lowest tet index: deterministic.
+                        if (m > best_min || (m == best_min && t < best.tet)) {
+                            best_min = m;
+                            best = {t, w};
+                        }
+                    }
+                }
+    }
+    inside = best_min >= tolerance;
+    return best;
+}
+
+bool InverseMap::map(glm::vec3 world_point, glm::vec3& rest_point) const {
+    const glm::vec3 p = glm::vec3(world_to_object_ * glm::vec4(world_point, 1.0f));
+    bool inside = false;
+    const Hit h = locate(p, inside);
+    const glm::uvec4 v = vertices_[h.tet];
+    rest_point = rest_[v[0]] * h.weights[0] + rest_[v[1]] * h.weights[1] +
+                 rest_[v[2]] * h.weights[2] + rest_[v[3]] * h.weights[3];
+    return inside;
+}
+
+void InverseMap::map_batch(std::span<const glm::vec3> world_points, std::span<glm::vec3> rest_points,
+                           std::span<std::uint8_t> inside, int threads) const {
+    if (rest_points.size() != world_points.size() || (!inside.empty() && inside.size() != world_points.size()))
+        throw Error("InverseMap::map_batch: array sizes differ");
+    detail::parallel_for(world_points.size(), threads, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) {
+            const bool in = map(world_points[i], rest_points[i]);
+            if (!inside.empty()) inside[i] = in ? 1 : 0;
+        }
+    });
+}
+
+}  // namespace simffd
