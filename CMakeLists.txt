@@ -41,3 +41,35 @@ endif()
 if(SIMFFD_BUILD_BENCH)
     add_subdirectory(bench)
 endif()
+if(SIMFFD_BUILD_FUZZERS)
+    add_subdirectory(tests/fuzz)
+endif()
+
+if(SIMFFD_INSTALL)
+    include(GNUInstallDirs)
+    include(CMakePackageConfigHelpers)
+    set(SIMFFD_INSTALL_TARGETS simffd_core)
+    if(TARGET simffd_vulkan)
+        list(APPEND SIMFFD_INSTALL_TARGETS simffd_vulkan)
+    endif()
+    install(TARGETS ${SIMFFD_INSTALL_TARGETS} EXPORT simffdTargets
+            ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+            LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+            RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+            INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+    install(DIRECTORY src/simffd/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/simffd
+            FILES_MATCHING PATTERN "*.hpp" PATTERN "detail" EXCLUDE PATTERN "vulkan/*" EXCLUDE)
+    install(EXPORT simffdTargets NAMESPACE simffd:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/simffd)
+    if(TARGET simffd_vulkan)
+        set(SIMFFD_HAS_VULKAN ON)
+    else()
+        set(SIMFFD_HAS_VULKAN OFF)
+    endif()
+    configure_package_config_file(cmake/simffdConfig.cmake.in
+        ${PROJECT_BINARY_DIR}/simffdConfig.cmake
+        INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/simffd)
+    write_basic_package_version_file(${PROJECT_BINARY_DIR}/simffdConfigVersion.cmake
+        COMPATIBILITY SameMinorVersion)
+    install(FILES ${PROJECT_BINARY_DIR}/simffdConfig.cmake ${PROJECT_BINARY_DIR}/simffdConfigVersion.cmake
+            DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/simffd)
+endif()

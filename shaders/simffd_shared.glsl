@@ -187,10 +187,15 @@ SIMFFD_FN float simffd_drive(vec4 face_i, vec4 face_j, float alpha, float beta,
 
 // Accumulate a rate into an angle-like state, optionally clamped to |value| <= limit
 // (limit <= 0: no clamp). In instantaneous mode the state is the drive itself.
+// Whatever the inputs, the state stays finite and within ±SIMFFD_STATE_CAP (far beyond any
+// meaningful bend), so overflowing fields or parameters never turn into NaN positions.
+const float SIMFFD_STATE_CAP = 1.0e4f;
 SIMFFD_FN float simffd_accumulate(float state, float drive, float dt, float limit,
                                   bool instantaneous) {
     float next = instantaneous ? drive : state + drive * dt;
-    return limit > 0.0f ? clamp(next, -limit, limit) : next;
+    if (!simffd_is_finite(next)) next = state;
+    float cap = limit > 0.0f ? min(limit, SIMFFD_STATE_CAP) : SIMFFD_STATE_CAP;
+    return clamp(next, -cap, cap);
 }
 
 // Falloff window across the fold axis, `b` in cells, `f` the half-width in cells.

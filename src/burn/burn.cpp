@@ -96,6 +96,8 @@ void validate_burn_params(const BurnParams& p) {
     require(finite(p.plume_drop) && p.plume_drop > 0.0f, "plume_drop must be > 0");
     require(finite(p.plume_reference_rate) && p.plume_reference_rate > 0.0f,
             "plume_reference_rate must be > 0");
+    require(finite(p.plume_strength) && p.plume_strength >= 0.0f, "plume_strength must be >= 0");
+    require(finite(p.reaction_step) && p.reaction_step > 0.0f, "reaction_step must be > 0");
     require(finite(p.emitter_cell) && p.emitter_cell >= 0.0f, "emitter_cell must be >= 0");
     require(finite(p.stability) && p.stability > 0.0f && p.stability <= 1.0f,
             "stability must be in (0, 1]");
@@ -211,6 +213,15 @@ BurnSim::BurnSim(const MeshView& mesh, const BurnParams& params, const Ignition&
         max_weight_sum_ = std::max(max_weight_sum_, s);
     }
 
+    // Rest area per node: a third of every triangle around it.
+    area_.assign(node_count_, 0.0f);
+    for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+        glm::vec3 a = mesh.position(mesh.indices[3 * t]), b = mesh.position(mesh.indices[3 * t + 1]),
+                  c = mesh.position(mesh.indices[3 * t + 2]);
+        float third = glm::length(glm::cross(b - a, c - a)) / 6.0f;
+        for (int e = 0; e < 3; ++e) area_[node_of_vertex_[mesh.indices[3 * t + e]]] += third;
+    }
+
     fuel0_.resize(node_count_);
     for (std::size_t n = 0; n < node_count_; ++n) {
         float u = float(hash32(vertex_of_node_[n] ^ hash32(seed_ + 0x9e3779b9U)) >> 8) /
@@ -268,11 +279,12 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
         glm::vec3 weighted(0.0f);
         float total = 0.0f;
         for (; j < keyed.size() && keyed[j].first == keyed[i].first; ++j) {
-            float r = rate_[keyed[j].second];
+            float r = rate_[keyed[j].second] * area_[keyed[j].second];
             weighted += r * node_world_[keyed[j].second];
             total += r;
         }
-        sources.push_back({weighted / total, total / p.plume_reference_rate});
+        if (total > 0.0f)
+            sources.push_back({weighted / total, p.plume_strength * total / p.plume_reference_rate});
         i = j;
     }
 
@@ -317,46 +329,56 @@ void BurnSim::step(std::span<const glm::vec3> world, float dt) {
     const BurnParams& p = params_;
     compute_exposure(world);
 
+    // Reaction steps of at most reaction_step seconds, each with enough explicit diffusion
+    // substeps to be stable.
+    const int reactions = std::max(1, int(std::min<double>(p.max_substeps,
+                                                           std::ceil(double(dt) / p.reaction_step))));
+    const float hr = dt / float(reactions);
     const float kappa_max = p.diffusivity * max_weight_sum_;
-    int substeps = 1;
+    int diffusions = 0;
     if (kappa_max > 0.0f)
-        substeps = int(std::min<double>(p.max_substeps, std::ceil(double(dt) * kappa_max / p.stability)));
-    substeps = std::max(substeps, 1);
-    const float h = dt / float(substeps);
-    const float flame_k = p.flame_heat_transfer * h, ign_k = ignition_.heat_transfer * h;
-    const float cool = 1.0f - std::exp(-p.cooling_rate * h);
+        diffusions = std::max(1, int(std::min<double>(std::max(1, p.max_substeps / reactions),
+                                                      std::ceil(double(hr) * kappa_max / p.stability))));
+    const float hd = diffusions > 0 ? hr / float(diffusions) : 0.0f;
+    const float flame_k = p.flame_heat_transfer * hr, ign_k = ignition_.heat_transfer * hr;
+    const float cool = 1.0f - std::exp(-p.cooling_rate * hr);
     std::vector<float> fuel_before = fuel_;
 
-    for (int s = 0; s < substeps; ++s) {
-        // Diffusion, Jacobi: T_scratch from T, then swap.
+    for (int r = 0; r < reactions; ++r) {
+        for (int s = 0; s < diffusions; ++s) {
+            // Jacobi: T_scratch from T, then swap.
+            parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
+                for (std::size_t n = begin; n < end; ++n) {
+                    float acc = 0.0f, t = T_[n];
+                    for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i)
+                        acc += adj_weights_[i] * (T_[adj_nodes_[i]] - t);
+                    T_scratch_[n] = t + hd * p.diffusivity * acc;
+                }
+            });
+            std::swap(T_, T_scratch_);
+        }
+        // Local processes per node; exponential updates are stable for any step.
         parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
             for (std::size_t n = begin; n < end; ++n) {
-                float acc = 0.0f, t = T_[n];
-                for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i)
-                    acc += adj_weights_[i] * (T_[adj_nodes_[i]] - t);
-                T_scratch_[n] = t + h * p.diffusivity * acc;
+                float t = T_[n];
+                if (!charred_[n] && t >= p.ignition_temperature && fuel_[n] > 0.0f) {
+                    float rate = p.pre_exponential *
+                                 std::exp(-p.activation_energy / (p.gas_constant * t)) * fuel_[n];
+                    float burnt = std::min(fuel_[n], rate * hr);
+                    fuel_[n] -= burnt;
+                    t += p.combustion_heat * burnt;
+                    if (fuel_[n] <= p.char_fuel) charred_[n] = 1;
+                }
+                if (exposure_[n] > 0.0f && t < p.flame_temperature)
+                    t += (p.flame_temperature - t) * (1.0f - std::exp(-flame_k * exposure_[n]));
+                if (igniter_[n] > 0.0f && t < ignition_.temperature)
+                    t += (ignition_.temperature - t) * (1.0f - std::exp(-ign_k * igniter_[n]));
+                t += (p.ambient_temperature - t) * cool;
+                T_[n] = t;
             }
         });
-        std::swap(T_, T_scratch_);
-        // Local processes per node.
-        for (std::size_t n = 0; n < node_count_; ++n) {
-            float t = T_[n];
-            if (!charred_[n] && t >= p.ignition_temperature && fuel_[n] > 0.0f) {
-                float r = p.pre_exponential *
-                          std::exp(-p.activation_energy / (p.gas_constant * t)) * fuel_[n];
-                float burnt = std::min(fuel_[n], r * h);
-                fuel_[n] -= burnt;
-                t += p.combustion_heat * burnt;
-                if (fuel_[n] <= p.char_fuel) charred_[n] = 1;
-            }
-            if (exposure_[n] > 0.0f && t < p.flame_temperature)
-                t += (p.flame_temperature - t) * (1.0f - std::exp(-flame_k * exposure_[n]));
-            if (igniter_[n] > 0.0f && t < ignition_.temperature)
-                t += (ignition_.temperature - t) * (1.0f - std::exp(-ign_k * igniter_[n]));
-            t += (p.ambient_temperature - t) * cool;
-            T_[n] = t;
-        }
     }
+    const int substeps = reactions * std::max(diffusions, 1);
     for (std::size_t n = 0; n < node_count_; ++n) rate_[n] = (fuel_before[n] - fuel_[n]) / dt;
     time_ += double(dt);
 

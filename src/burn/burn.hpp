@@ -31,7 +31,7 @@ struct BurnParams {
     // Material and ambient.
     float ambient_temperature = 293.15f;  // K
     float initial_fuel = 1.0f;            // fraction of burnable material, 0..1
-    float fuel_noise = 0.1f;              // relative per-vertex fuel variation (seeded hash)
+    float fuel_noise = 0.05f;             // relative per-vertex fuel variation (seeded hash)
     float diffusivity = 0.004f;           // units²/s, surface heat diffusion
     float cooling_rate = 0.12f;           // 1/s, Newton cooling toward ambient
     // Pyrolysis: dP/dt = A·exp(−Ea/(R·T))·fuel when T >= ignition_temperature.
@@ -50,13 +50,13 @@ struct BurnParams {
     // it and what is below barely feels it. The exposure E = 1 − exp(−ΣK) heats at
     //   dT/dt = flame_heat_transfer·E·(flame_temperature − T).
     float flame_temperature = 1150.0f;    // K
-    float flame_heat_transfer = 0.6f;     // 1/s at full exposure
-    float plume_strength = 2.5f;          // 1/units²
+    float flame_heat_transfer = 1.0f;     // 1/s at full exposure
+    float plume_strength = 10.0f;         // 1/units²
     float plume_reference_rate = 0.1f;    // 1/s
-    float plume_radius = 0.25f;           // units: horizontal width at the source
+    float plume_radius = 0.35f;           // units: horizontal width at the source
     float plume_spread = 0.25f;           // widening per unit of height
     float plume_rise = 1.5f;              // units: decay length above the source
-    float plume_drop = 0.05f;             // units: decay length below the source
+    float plume_drop = 0.12f;             // units: decay length below the source
     float emitter_cell = 0.0f;            // units: source clustering; 0 = plume_radius / 2
     // Time stepping: pyrolysis, flame, igniter and cooling every reaction_step seconds at
     // most; explicit diffusion substeps inside each so that

@@ -15,6 +15,8 @@ namespace simffd {
 // Largest lattice simffd accepts: per axis, and in total cells.
 inline constexpr int kMaxCellsPerAxis = 1024;
 inline constexpr std::size_t kMaxCells = std::size_t(1) << 20;
+// Largest |gain| (alpha, beta, lift, pull) the models accept.
+inline constexpr float kMaxGain = 1e6f;
 
 // An orthonormal, right-handed frame.
 struct Frame {

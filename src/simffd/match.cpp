@@ -15,6 +15,8 @@ void validate_match_params(const MatchParams& p) {
                     ", got " + std::to_string(p.cells));
     for (float v : {p.alpha, p.beta, p.temperature_threshold, p.pyrolysis_threshold, p.max_angle})
         if (!std::isfinite(v)) throw Error("match: parameters must be finite");
+    for (float v : {p.alpha, p.beta})
+        if (std::abs(v) > kMaxGain) throw Error("match: alpha, beta must be within ±1e6");
     if (p.max_angle < 0.0f) throw Error("match: max_angle must be >= 0 (0 = no clamp)");
 }
 

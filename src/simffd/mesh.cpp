@@ -12,6 +12,11 @@ namespace {
 
 bool finite3(glm::vec3 v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
+bool in_range(glm::vec3 v) {
+    return finite3(v) && std::abs(v.x) <= kMaxCoordinate && std::abs(v.y) <= kMaxCoordinate &&
+           std::abs(v.z) <= kMaxCoordinate;
+}
+
 void check_stride(std::size_t stride, const char* what) {
     if (stride < 3 * sizeof(float) || stride % sizeof(float) != 0)
         throw Error(std::string(what) + " stride " + std::to_string(stride) +
@@ -32,8 +37,8 @@ void validate_mesh(const MeshView& mesh) {
     check_stride(mesh.position_stride, "position");
     if (mesh.normals) check_stride(mesh.normal_stride, "normal");
     for (std::size_t v = 0; v < mesh.vertex_count; ++v) {
-        if (!finite3(mesh.position(v)))
-            throw Error("mesh position " + std::to_string(v) + " is not finite");
+        if (!in_range(mesh.position(v)))
+            throw Error("mesh position " + std::to_string(v) + " is not finite or beyond ±1e15");
         if (mesh.normals && !finite3(mesh.normal(v)))
             throw Error("mesh normal " + std::to_string(v) + " is not finite");
     }

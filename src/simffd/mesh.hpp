@@ -33,8 +33,12 @@ private:
     }
 };
 
+// Largest |coordinate| accepted, so that no stage can overflow a float.
+inline constexpr float kMaxCoordinate = 1e15f;
+
 // Throws simffd::Error unless the view is usable: non-empty, strides valid, index count a
-// multiple of 3, every index < vertex_count, positions (and normals) finite, at least one
+// multiple of 3, every index < vertex_count, positions finite and within ±kMaxCoordinate,
+// normals finite, at least one
 // triangle with non-zero area. The message names the first offending index.
 void validate_mesh(const MeshView& mesh);
 

@@ -16,8 +16,10 @@ void validate_sheet_params(const SheetParams& p) {
     for (float v : {p.alpha, p.beta, p.temperature_threshold, p.pyrolysis_threshold, p.max_fold,
                     p.lift, p.pull, p.falloff})
         if (!std::isfinite(v)) throw Error("sheet: parameters must be finite");
+    for (float v : {p.alpha, p.beta, p.lift, p.pull})
+        if (std::abs(v) > kMaxGain) throw Error("sheet: alpha, beta, lift, pull must be within ±1e6");
     if (p.max_fold < 0.0f) throw Error("sheet: max_fold must be >= 0 (0 = no clamp)");
-    if (!(p.falloff > 0.0f)) throw Error("sheet: falloff must be > 0 cells");
+    if (!(p.falloff > 0.0f && p.falloff <= 1000.0f)) throw Error("sheet: falloff must be within (0, 1000] cells");
     if (int(p.window) < 0 || int(p.window) > 1) throw Error("sheet: unknown window");
     if (int(p.axis_policy) < 0 || int(p.axis_policy) > 3) throw Error("sheet: unknown fold-axis policy");
 }

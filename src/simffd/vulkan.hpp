@@ -1,7 +1,9 @@
 // simffd::vulkan — the Vulkan compute backend (DESIGN §7). "Bring your own Vulkan": the
 // library can create a headless context or wrap the caller's instance/device/queue, and can
 // write deformed positions/normals straight into the caller's vertex buffer.
-// Public API uses plain C handles from <vulkan/vulkan.h>.
+// Public API uses plain C handles from <vulkan/vulkan.h>. Needs Vulkan 1.1.
+//
+// Threading: a Context and the deformers on it are used from one thread at a time.
 #pragma once
 
 #include <cstddef>
@@ -28,18 +30,32 @@ private:
     VkResult result_;
 };
 
+// No usable Vulkan device (no driver, none with Vulkan 1.1 and a compute queue, or none
+// matching the requested filter). Tests skip on it locally and fail on it in CI.
+class NoDeviceError : public simffd::Error {
+public:
+    using simffd::Error::Error;
+};
+
+// The name of a VkResult ("VK_ERROR_DEVICE_LOST"), for messages.
+const char* result_name(VkResult result);
+
 struct ContextOptions {
     bool validation = false;               // VK_LAYER_KHRONOS_validation + debug messenger
-    bool synchronization_validation = false;
-    // Device choice: discrete > integrated > virtual > CPU. The environment variable
-    // SIMFFD_DEVICE (a substring of the device name, or an index) overrides it.
+    bool synchronization_validation = false;  // implies validation (VK_EXT_validation_features)
+    // Device choice: discrete > integrated > virtual > CPU. A filter is a substring of the
+    // device name or a decimal index into vkEnumeratePhysicalDevices' list; the environment
+    // variable SIMFFD_DEVICE, when set, overrides this field.
     std::string device_filter;
-    // Called for every validation warning/error (loader info chatter is filtered out).
+    // Called for every validation warning/error (loader info chatter is filtered out), on
+    // the thread that made the offending call. Also called for messages reported while the
+    // Context is destroyed (leaked objects), so a test can count them after teardown.
     std::function<void(const std::string&)> on_validation_message;
 };
 
 // The caller's objects, for Context::wrap. The queue must support compute; simffd records
-// nothing on it but its own submissions (step()) or into the caller's command buffers.
+// nothing on it but its own submissions (step(), uploads, read-backs) or into the caller's
+// command buffers.
 struct ExternalDevice {
     VkInstance instance = VK_NULL_HANDLE;
     VkPhysicalDevice physical_device = VK_NULL_HANDLE;
@@ -50,10 +66,13 @@ struct ExternalDevice {
 
 class Context {
 public:
-    // Creates instance, device and a compute queue; throws VulkanError/Error on failure
-    // (e.g. no Vulkan device).
+    // Creates instance, device and one queue of a family with graphics and compute (so a
+    // renderer can share it), else compute only. Throws NoDeviceError when there is no
+    // usable device, VulkanError when a Vulkan call fails, Error when validation was asked
+    // for and the layer is missing.
     static std::shared_ptr<Context> create_headless(const ContextOptions& options = {});
-    // Wraps the caller's objects; the Context then destroys nothing it did not create.
+    // Wraps the caller's objects (they must outlive the Context); the Context creates only a
+    // command pool and a fence of its own and destroys nothing else.
     static std::shared_ptr<Context> wrap(const ExternalDevice& external);
     ~Context();
     Context(const Context&) = delete;
@@ -66,6 +85,8 @@ public:
     std::uint32_t queue_family_index() const;
     const VkPhysicalDeviceProperties& properties() const;
     std::string device_name() const;
+    // Valid bits of timestamps on the queue's family (0: no timestamps).
+    std::uint32_t timestamp_valid_bits() const;
     // Number of validation messages seen so far (headless contexts with validation only).
     std::size_t validation_message_count() const;
 
@@ -82,9 +103,11 @@ private:
 };
 
 // Where the apply stage writes in the caller's buffer (needs VK_BUFFER_USAGE_STORAGE_BUFFER
-// _BIT): vertex v's position goes to offset + v·stride + position_offset (3 floats), its
-// normal to offset + v·stride + normal_offset. All multiples of 4 bytes. Other bytes are
-// left untouched.
+// _BIT; read_stages() also needs VK_BUFFER_USAGE_TRANSFER_SRC_BIT): vertex v's position
+// goes to offset + v·stride + position_offset (3 floats), its normal to offset + v·stride +
+// normal_offset. All multiples of 4 bytes; position and normal must not overlap, each must
+// fit within the stride. `size` must cover (vertex_count−1)·stride + the end of the last
+// vertex's written floats. Other bytes are left untouched.
 struct VertexBufferTarget {
     VkBuffer buffer = VK_NULL_HANDLE;
     VkDeviceSize offset = 0;
@@ -95,45 +118,84 @@ struct VertexBufferTarget {
     bool write_normals = true;
 };
 
-// Fields that a GPU simulation wrote: float arrays (one per vertex or per triangle).
+// Fields that a GPU simulation wrote: float arrays (one per vertex or per triangle) starting
+// at the given byte offsets (multiples of 4), each holding the mesh's vertex (or triangle)
+// count of values. Sizes, when given, are checked; VK_WHOLE_SIZE means "trust the caller".
 struct DeviceFields {
     VkBuffer temperature = VK_NULL_HANDLE;
     VkDeviceSize temperature_offset = 0;
+    VkDeviceSize temperature_size = VK_WHOLE_SIZE;  // bytes usable from the offset
     VkBuffer pyrolysis_rate = VK_NULL_HANDLE;
     VkDeviceSize pyrolysis_rate_offset = 0;
+    VkDeviceSize pyrolysis_rate_size = VK_WHOLE_SIZE;
     FieldDomain domain = FieldDomain::per_vertex;
 };
 
-// GPU time per stage of the latest step, from timestamp queries (0 where unsupported).
+// GPU time per stage of the latest step(), from timestamp queries (0 where unsupported).
+// On lavapipe these are CPU-driver times, not GPU speed.
 struct StageTimings {
     double average_ms = 0, deform_ms = 0, relax_ms = 0, apply_ms = 0, total_ms = 0;
 };
 
+// Tuning and test knobs of the Vulkan deformer; the defaults suit every device.
+struct VulkanDeformerOptions {
+    // Largest storage-buffer binding simffd uses, in bytes: 0 means the device's
+    // maxStorageBufferRange (128 MiB on lavapipe, 4 GiB on most desktop GPUs); a smaller
+    // value caps it, so tests exercise the chunked path on small meshes.
+    VkDeviceSize max_binding_bytes = 0;
+    std::uint32_t workgroup_size = 64;      // local_size_x of every kernel
+};
+
+// The Vulkan backend: the same stages, inputs and per-stage outputs as simffd::CpuDeformer.
+//
+// Size limits: per-vertex data (rest positions/normals, 24 bytes a vertex; the output at its
+// stride) and the triangle bin tables (20 bytes a binned triangle) are split into chunks
+// that each fit one storage-buffer binding, so mesh size is bounded by device memory and
+// maxBufferSize only. The field arrays are bound whole: count·4 bytes must fit one binding
+// (32M vertices or triangles at 128 MiB), as must the lattice tables (always small).
 class VulkanDeformer final : public simffd::Deformer {
 public:
+    // Builds the binding (simffd::make_binding), uploads mesh and tables once and creates
+    // every pipeline. The output goes to an internal buffer until set_output() is called.
     VulkanDeformer(std::shared_ptr<Context> context, const MeshView& mesh,
-                   const DeformerSettings& settings);
+                   const DeformerSettings& settings, const VulkanDeformerOptions& options = {});
     ~VulkanDeformer() override;
+    VulkanDeformer(const VulkanDeformer&) = delete;
+    VulkanDeformer& operator=(const VulkanDeformer&) = delete;
 
-    // Output into the caller's buffer instead of simffd's own.
+    // Output into the caller's buffer instead of simffd's own; throws Error (naming the
+    // problem) for a null buffer, a bad stride/offset or a buffer too small. Do not call
+    // while a command buffer recorded by record() is pending.
     void set_output(const VertexBufferTarget& target);
     // Read fields from the caller's buffers at record() time instead of uploaded ones.
+    // Same pending-work rule as set_output.
     void set_device_fields(const DeviceFields& fields);
-    // Copies host fields into simffd's field buffers (used by the next record()).
+    // Copies host fields into simffd's staging buffer; the next record() copies them to the
+    // device and reads them (and switches back from device fields). The previous submission
+    // of record() must have completed.
     void upload_fields(const FieldsView& fields);
 
-    // Records every dispatch of one step and the barriers between them. Before a vertex
-    // stage reads the output the caller adds: src COMPUTE_SHADER / SHADER_WRITE →
-    // dst VERTEX_INPUT / VERTEX_ATTRIBUTE_READ.
+    // Records every dispatch of one step and the barriers between them; dt > 0 and finite.
+    // The recording begins with a barrier after all earlier work on the queue (so earlier
+    // reads of the output are done before it is overwritten). Before a vertex stage reads
+    // the output the caller adds: src COMPUTE_SHADER / SHADER_WRITE → dst VERTEX_INPUT /
+    // VERTEX_ATTRIBUTE_READ. The command buffer must be on the Context's queue family.
     void record(VkCommandBuffer cmd, float dt);
 
     // upload_fields + record + submit + wait.
     void step(const FieldsView& fields, float dt) override;
+    // Clears the accumulated state (waits for the device); the next step starts from rest.
     void reset() override;
+    // Reads every stage's latest output back (waits for the device).
     void read_stages(StageData& out) override;
+    // Statistics of the latest completed step (step() or a finished record()).
     StepStats stats() const override;
     const Binding& binding() const override;
     StageTimings timings() const;
+
+    // How many chunks (dispatches) the apply stage and the averaging stage use.
+    std::size_t vertex_chunk_count() const;
+    std::size_t bin_chunk_count() const;
 
     struct Impl;
 

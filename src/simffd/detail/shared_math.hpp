@@ -21,6 +21,7 @@ using glm::exp;
 using glm::floatBitsToUint;
 using glm::inversesqrt;
 using glm::length;
+using glm::min;
 using glm::sin;
 using glm::transpose;
 

@@ -1,0 +1,93 @@
+// RAII wrappers for the few Vulkan objects simffd::vulkan creates over and over: buffers
+// with their memory, and compute kernels (set layout + pipeline layout + pipeline).
+// Internal to simffd::vulkan.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <simffd/vulkan.hpp>
+
+namespace simffd::vk::detail {
+
+enum class MemoryUse {
+    device,    // device-local where the device has it: uploaded once or written by kernels
+    upload,    // host-visible, coherent, persistently mapped: host writes, device reads
+    readback,  // host-visible (cached where possible), persistently mapped: device writes
+};
+
+class Buffer {
+public:
+    Buffer() = default;
+    // A buffer of at least `size` bytes (never zero-sized, so empty tables still bind).
+    Buffer(const Context& context, VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use);
+    ~Buffer();
+    Buffer(Buffer&& other) noexcept;
+    Buffer& operator=(Buffer&& other) noexcept;
+    Buffer(const Buffer&) = delete;
+    Buffer& operator=(const Buffer&) = delete;
+
+    VkBuffer handle() const { return buffer_; }
+    VkDeviceSize size() const { return size_; }
+    void* mapped() const { return mapped_; }  // null for MemoryUse::device
+
+private:
+    void release();
+    VkDevice device_ = VK_NULL_HANDLE;
+    VkBuffer buffer_ = VK_NULL_HANDLE;
+    VkDeviceMemory memory_ = VK_NULL_HANDLE;
+    VkDeviceSize size_ = 0;
+    void* mapped_ = nullptr;
+};
+
+// One compute pipeline from embedded SPIR-V. Its descriptor set 0 has the parameter block at
+// binding 0 (uniform buffer) and `storage_buffers` storage buffers at bindings 1..n; the
+// push constants are `push_size` bytes; the workgroup size is specialization constant 0.
+class Kernel {
+public:
+    Kernel(VkDevice device, std::span<const std::uint32_t> spirv, std::uint32_t storage_buffers,
+           std::uint32_t push_size, std::uint32_t workgroup_size, const char* name);
+    ~Kernel();
+    Kernel(const Kernel&) = delete;
+    Kernel& operator=(const Kernel&) = delete;
+
+    VkDescriptorSetLayout set_layout() const { return set_layout_; }
+    std::uint32_t storage_buffers() const { return storage_buffers_; }
+    // Binds the pipeline and set, pushes `push` and dispatches ceil(invocations / size)
+    // workgroups (nothing for zero invocations).
+    void dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push,
+                  std::uint32_t invocations) const;
+
+private:
+    void destroy();
+    VkDevice device_;
+    std::uint32_t storage_buffers_, push_size_, workgroup_size_;
+    VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
+    VkPipelineLayout pipeline_layout_ = VK_NULL_HANDLE;
+    VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+// A range of a buffer as a descriptor sees it.
+struct BufferRange {
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkDeviceSize offset = 0;
+    VkDeviceSize range = VK_WHOLE_SIZE;
+};
+
+// Writes a kernel's set: `params` at binding 0, `storage[i]` at binding i + 1.
+void write_set(VkDevice device, VkDescriptorSet set, BufferRange params,
+               std::span<const BufferRange> storage);
+
+// The barrier every simffd command buffer starts with: all earlier work on the queue
+// (compute, transfers, the caller's rendering) before any compute or transfer of ours, with
+// earlier shader/transfer/host writes made visible.
+void barrier_after_everything(VkCommandBuffer cmd);
+// Compute-to-compute dependency between two kernels (writes visible to reads and writes).
+void barrier_compute_to_compute(VkCommandBuffer cmd);
+// Transfer writes (copies, fills) visible to the kernels that follow.
+void barrier_transfer_to_compute(VkCommandBuffer cmd);
+// Compute writes visible to transfers (read-backs) and to the host.
+void barrier_compute_to_transfer_and_host(VkCommandBuffer cmd);
+
+}  // namespace simffd::vk::detail

@@ -1,0 +1,20 @@
+# A renderer-shaped consumer of simffd, built outside the simffd tree. Two ways:
+#   cmake -S tests/integration -B b1 -DCMAKE_PREFIX_PATH=<install prefix>     (find_package)
+#   cmake -S tests/integration -B b2 -DSIMFFD_SOURCE_DIR=<simffd checkout>   (add_subdirectory)
+cmake_minimum_required(VERSION 3.22)
+project(simffd_consumer LANGUAGES CXX)
+
+set(SIMFFD_SOURCE_DIR "" CACHE PATH "simffd source tree: use add_subdirectory instead of find_package")
+if(SIMFFD_SOURCE_DIR)
+    add_subdirectory(${SIMFFD_SOURCE_DIR} simffd)
+else()
+    find_package(simffd CONFIG REQUIRED)
+endif()
+foreach(target simffd::core simffd::vulkan)
+    if(NOT TARGET ${target})
+        message(FATAL_ERROR "simffd did not provide ${target}")
+    endif()
+endforeach()
+
+add_executable(consumer consumer.cpp)
+target_link_libraries(consumer PRIVATE simffd::core simffd::vulkan)
