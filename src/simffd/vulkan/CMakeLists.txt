@@ -1,1 +1,28 @@
-# owned by its workstream; filled in as the code lands
+# simffd::vulkan — the Vulkan compute backend on top of simffd::core: context, buffers,
+# pipelines and the VulkanDeformer. Shaders are compiled at build time and embedded.
+find_package(Vulkan REQUIRED)
+include(SimffdEmbedSpirv)
+
+add_library(simffd_vulkan
+    context.cpp
+    deformer.cpp
+    resources.cpp)
+add_library(simffd::vulkan ALIAS simffd_vulkan)
+set_target_properties(simffd_vulkan PROPERTIES EXPORT_NAME vulkan OUTPUT_NAME simffd_vulkan
+                      POSITION_INDEPENDENT_CODE ON)
+target_compile_features(simffd_vulkan PUBLIC cxx_std_20)
+target_link_libraries(simffd_vulkan PUBLIC simffd_core Vulkan::Vulkan)
+target_include_directories(simffd_vulkan PRIVATE ${PROJECT_SOURCE_DIR}/shaders)
+target_compile_options(simffd_vulkan PRIVATE -ffp-contract=off -Wall -Wextra)
+
+set(SIMFFD_SHADER_DIR ${PROJECT_SOURCE_DIR}/shaders)
+simffd_embed_spirv(simffd_vulkan
+    SOURCES
+        ${SIMFFD_SHADER_DIR}/average.comp
+        ${SIMFFD_SHADER_DIR}/drive.comp
+        ${SIMFFD_SHADER_DIR}/match_lattice.comp
+        ${SIMFFD_SHADER_DIR}/sheet_lattice.comp
+        ${SIMFFD_SHADER_DIR}/relax.comp
+        ${SIMFFD_SHADER_DIR}/stats.comp
+        ${SIMFFD_SHADER_DIR}/apply.comp
+    INCLUDE_DIRS ${SIMFFD_SHADER_DIR})

@@ -1,0 +1,31 @@
+// Mesh files in and out: any triangle mesh assimp reads (OBJ, PLY, STL, OFF, glTF, ...),
+// and OBJ out for exported frames.
+#pragma once
+
+#include <span>
+#include <string>
+
+#include <glm/glm.hpp>
+
+#include <simffd/mesh.hpp>
+
+namespace simffd::app {
+
+// Loads every triangle of every mesh in the file (node transforms applied, polygons
+// triangulated, identical vertices joined, points and lines dropped) as one mesh with
+// smooth normals. Throws simffd::Error with the file name and the reason for a missing,
+// unreadable, malformed or empty file, or one that simffd::validate_mesh rejects.
+Mesh load_mesh(const std::string& path);
+
+// Scales uniformly so the longest bounding-box extent is `longest` and moves the box
+// centre to `center`.
+void normalize_mesh(Mesh& mesh, float longest, glm::vec3 center);
+
+// Wavefront OBJ text: v, vn, f (1-based, v//vn).
+std::string obj_text(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
+                     std::span<const std::uint32_t> indices);
+
+// Reads back what obj_text writes (v and f lines; tests).
+Mesh parse_obj(const std::string& text);
+
+}  // namespace simffd::app
