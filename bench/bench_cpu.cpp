@@ -68,6 +68,32 @@ void step_cpu(benchmark::State& state) {
     set_counters(state, mesh.positions.size(), bench::kApplyBytesPerVertex + 8.0);
 }
 
+// inverse/cpu/<points>/threads:<T>: world → rest for points spread through a crumpled
+// 64×64 sheet lattice (20480 tets), rebuilding the tet grid each iteration as a step would.
+void inverse_cpu(benchmark::State& state) {
+    const Mesh mesh = make_sheet(20000);
+    const Lattice lattice = fit_sheet_lattice(mesh.view(), 64, 64);
+    std::vector<glm::vec2> fold(lattice.cell_count());
+    for (std::size_t c = 0; c < fold.size(); ++c) fold[c].x = 0.002f * float(int(c * 2654435761u % 21) - 10);
+    std::vector<glm::vec3> deformed;
+    sheet_lattice(lattice, fold, SheetParams{}, deformed);
+    std::vector<glm::vec3> rest(std::size_t(state.range(0))), world(rest.size()), back(rest.size());
+    for (std::size_t i = 0; i < rest.size(); ++i) {
+        const float u = float((i * 7919u) % 1000u) / 1000.0f, v = float((i * 104729u) % 997u) / 997.0f,
+                    w = float((i * 31u) % 89u) / 89.0f;
+        rest[i] = lattice.frame.origin + u * lattice.extent.x * lattice.frame.x +
+                  v * lattice.extent.y * lattice.frame.y + w * lattice.extent.z * lattice.frame.z;
+    }
+    map_rest_to_world(lattice, deformed, glm::mat4(1.0f), rest, world, 2);
+    for (auto _ : state) {
+        const InverseMap inverse(lattice, deformed);
+        inverse.map_batch(world, back, {}, int(state.range(1)));
+        benchmark::DoNotOptimize(back.data());
+    }
+    state.counters["Mpoints_per_s"] =
+        benchmark::Counter(double(rest.size()) * double(state.iterations()) / 1e6, benchmark::Counter::kIsRate);
+}
+
 // roofline/memcpy/<bytes>: the host copy of the bytes the apply stage reads and writes.
 void roofline_memcpy(benchmark::State& state) {
     const std::size_t bytes = std::size_t(state.range(0));
@@ -97,6 +123,13 @@ BENCHMARK(apply_cpu)->Name("apply/cpu")->Apply(vertex_args);
 BENCHMARK(apply_bound_cpu)->Name("apply_bound/cpu")->Apply(vertex_args);
 BENCHMARK(step_cpu<Model::match>)->Name("step_match/cpu")->Apply(step_args);
 BENCHMARK(step_cpu<Model::sheet>)->Name("step_sheet/cpu")->Apply(step_args);
+BENCHMARK(inverse_cpu)
+    ->Name("inverse/cpu")
+    ->Args({1000000, 1})
+    ->Args({1000000, 2})
+    ->ArgNames({"", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(roofline_memcpy)
     ->Name("roofline/memcpy")
     ->Arg(long(1000000 * simffd::bench::kApplyBytesPerVertex))

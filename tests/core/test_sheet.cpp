@@ -256,27 +256,37 @@ namespace {
 struct SheetRun {
     Mesh mesh = make_sheet(3000);
     DeformerSettings settings;
+    Lattice lattice;
+    std::vector<glm::vec3> rest_lattice;
     SheetRun() {
         settings.model = Model::sheet;
         settings.sheet.cells_x = 8;
         settings.sheet.cells_y = 6;
         settings.threads = 1;
+        lattice = fit_sheet_lattice(mesh.view(), 8, 6, settings.padding);
     }
-    // Per-triangle fields from the triangle's centroid and whether it faces +z.
+    // Displacement along the lattice normal e_z.
+    float lift(glm::vec3 moved, glm::vec3 rest) const { return glm::dot(moved - rest, lattice.frame.z); }
+    // Lattice grid coordinates of a rest point, relative to the sheet's centre.
+    glm::vec2 from_centre(glm::vec3 p) const {
+        glm::vec3 g = lattice.to_grid(p);
+        return {g.x - 0.5f * float(lattice.cells.x), g.y - 0.5f * float(lattice.cells.y)};
+    }
+    // Per-triangle fields from the triangle's centroid and whether it faces +e_z.
     StageData run(const std::function<float(glm::vec3, bool)>& T, float P, int steps = 1, float dt = 0.5f) {
         CpuDeformer d(mesh.view(), settings);
+        EXPECT_TRUE(bit_equal(d.binding().lattice.frame.z, lattice.frame.z));
+        EXPECT_TRUE(bit_equal(d.binding().lattice.frame.origin, lattice.frame.origin));
         MeshView v = mesh.view();
         std::vector<float> t(v.triangle_count()), p(v.triangle_count(), P);
-        for (std::size_t i = 0; i < t.size(); ++i) t[i] = T(tri_centroid(v, i), tri_normal_raw(v, i).z > 0);
+        for (std::size_t i = 0; i < t.size(); ++i)
+            t[i] = T(tri_centroid(v, i), glm::dot(tri_normal_raw(v, i), lattice.frame.z) > 0);
         StageData s;
         for (int i = 0; i < steps; ++i) d.step({t.data(), p.data(), t.size(), FieldDomain::per_triangle}, dt);
         d.read_stages(s);
-        lattice = d.binding().lattice;
         rest_lattice = d.binding().rest_lattice;
         return s;
     }
-    Lattice lattice;
-    std::vector<glm::vec3> rest_lattice;
 };
 }  // namespace
 
@@ -285,13 +295,11 @@ TEST(SheetDeformer, HotterTopCurlsTowardTop) {
         SheetRun r;
         StageData s = r.run([&](glm::vec3, bool top) { return 750.0f + sign * (top ? 50.0f : -50.0f); }, 0.01f);
         const float S = lattice_size(r.lattice);
-        ASSERT_NEAR(std::abs(r.lattice.frame.z.z), 1.0f, 1e-5f);
-        const float up = sign * r.lattice.frame.z.z;  // world z of "toward the hotter side"
         for (auto a : s.state) EXPECT_GT(sign * a.x, 0.0f);
         for (std::size_t v = 0; v < s.lattice_deformed.size(); ++v)
-            EXPECT_GE(up * (s.lattice_deformed[v].z - r.rest_lattice[v].z), -1e-6f * S);
+            EXPECT_GE(sign * r.lift(s.lattice_deformed[v], r.rest_lattice[v]), -1e-6f * S);
         double mean = 0.0;
-        for (std::size_t v = 0; v < s.positions.size(); ++v) mean += up * (s.positions[v].z - r.mesh.positions[v].z);
+        for (std::size_t v = 0; v < s.positions.size(); ++v) mean += sign * r.lift(s.positions[v], r.mesh.positions[v]);
         mean /= double(s.positions.size());
         EXPECT_GT(mean, 1e-3 * S) << "sign " << sign;
     }
@@ -299,24 +307,23 @@ TEST(SheetDeformer, HotterTopCurlsTowardTop) {
 
 TEST(SheetDeformer, HeatedPatchLiftsDistantVertices) {
     SheetRun r;
-    r.run([](glm::vec3, bool) { return 700.0f; }, 0.01f);  // learn the lattice
-    glm::vec3 c = r.lattice.frame.origin + 0.5f * r.lattice.extent;  // identity-ish frame
+    // Heat the 2×2 central cells' top only.
     StageData s = r.run(
         [&](glm::vec3 p, bool top) {
-            bool patch = std::abs(p.x - c.x) < 1.0f && std::abs(p.y - c.y) < 1.0f;
-            return patch && top ? 800.0f : 700.0f;
+            glm::vec2 g = r.from_centre(p);
+            return std::abs(g.x) < 1.0f && std::abs(g.y) < 1.0f && top ? 800.0f : 700.0f;
         },
         0.01f);
     const float S = lattice_size(r.lattice);
     int heated = 0;
     for (auto a : s.state) heated += a.x != 0.0f;
     EXPECT_GT(heated, 0);
-    EXPECT_LT(heated, int(s.state.size()) / 2) << "premise: only a patch is heated";
+    EXPECT_LE(heated, 4) << "premise: only the central patch is heated";
     float far_lift = 0.0f;
     for (std::size_t v = 0; v < s.positions.size(); ++v) {
-        glm::vec3 p = r.mesh.positions[v];
-        if (std::abs(p.x - c.x) > 2.5f || std::abs(p.y - c.y) > 2.0f)
-            far_lift = std::max(far_lift, (s.positions[v].z - p.z) * r.lattice.frame.z.z);
+        glm::vec2 g = r.from_centre(r.mesh.positions[v]);
+        if (std::abs(g.x) > 2.5f || std::abs(g.y) > 2.5f)
+            far_lift = std::max(far_lift, r.lift(s.positions[v], r.mesh.positions[v]));
     }
     EXPECT_GT(far_lift, 1e-3f * S) << "vertices away from the heated cells must lift";
 }

@@ -1,0 +1,95 @@
+#include "image.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <random>
+#include <system_error>
+
+#define STB_IMAGE_WRITE_IMPLEMENTATION
+#define STBI_WRITE_NO_STDIO
+#include <stb/stb_image_write.h>
+
+#include <simffd/error.hpp>
+
+namespace simffd::app {
+
+void write_file_atomic(const std::string& path, std::span<const std::uint8_t> bytes) {
+    namespace fs = std::filesystem;
+    std::random_device rd;
+    const std::string tmp = path + ".tmp" + std::to_string(rd() & 0xffffff);
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (!f) throw Error("cannot write '" + path + "': cannot create a temporary file");
+    bool ok = bytes.empty() || std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+    ok = std::fflush(f) == 0 && ok;
+    ok = std::fclose(f) == 0 && ok;
+    std::error_code ec;
+    if (ok) fs::rename(tmp, path, ec);
+    if (!ok || ec) {
+        fs::remove(tmp, ec);
+        throw Error("cannot write '" + path + "'" + (ok ? ": rename failed" : ": write failed"));
+    }
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+    write_file_atomic(path, std::span<const std::uint8_t>(
+                                reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+}
+
+std::vector<std::uint8_t> encode_png(const Image& image) {
+    std::vector<std::uint8_t> out;
+    auto sink = [](void* context, void* data, int size) {
+        auto* v = static_cast<std::vector<std::uint8_t>*>(context);
+        auto* p = static_cast<std::uint8_t*>(data);
+        v->insert(v->end(), p, p + size);
+    };
+    if (!stbi_write_png_to_func(sink, &out, image.width, image.height, 4, image.rgba.data(),
+                                image.width * 4))
+        throw Error("PNG encoding failed");
+    return out;
+}
+
+void write_png(const std::string& path, const Image& image) {
+    write_file_atomic(path, encode_png(image));
+}
+
+Image downsample2(const Image& in) {
+    Image out;
+    out.width = in.width / 2;
+    out.height = in.height / 2;
+    out.rgba.resize(std::size_t(out.width) * out.height * 4);
+    for (int y = 0; y < out.height; ++y)
+        for (int x = 0; x < out.width; ++x)
+            for (int c = 0; c < 4; ++c) {
+                auto at = [&](int xx, int yy) {
+                    return int(in.rgba[(std::size_t(yy) * in.width + xx) * 4 + c]);
+                };
+                int s = at(2 * x, 2 * y) + at(2 * x + 1, 2 * y) + at(2 * x, 2 * y + 1) +
+                        at(2 * x + 1, 2 * y + 1);
+                out.rgba[(std::size_t(y) * out.width + x) * 4 + c] = std::uint8_t((s + 2) / 4);
+            }
+    return out;
+}
+
+Image contact_sheet(std::span<const Image> tiles, int columns, int gap, std::uint32_t bg) {
+    Image out;
+    if (tiles.empty()) return out;
+    const int tw = tiles[0].width, th = tiles[0].height;
+    const int n = int(tiles.size());
+    const int cols = std::min(columns, n), rows = (n + cols - 1) / cols;
+    out.width = cols * tw + (cols + 1) * gap;
+    out.height = rows * th + (rows + 1) * gap;
+    out.rgba.resize(std::size_t(out.width) * out.height * 4);
+    for (std::size_t i = 0; i < out.rgba.size(); i += 4)
+        for (int c = 0; c < 4; ++c) out.rgba[i + c] = std::uint8_t(bg >> (8 * c));
+    for (int t = 0; t < n; ++t) {
+        if (tiles[t].width != tw || tiles[t].height != th)
+            throw Error("contact sheet: tiles differ in size");
+        const int ox = gap + (t % cols) * (tw + gap), oy = gap + (t / cols) * (th + gap);
+        for (int y = 0; y < th; ++y)
+            std::copy_n(&tiles[t].rgba[std::size_t(y) * tw * 4], std::size_t(tw) * 4,
+                        &out.rgba[(std::size_t(oy + y) * out.width + ox) * 4]);
+    }
+    return out;
+}
+
+}  // namespace simffd::app
