@@ -12,36 +12,6 @@
 #define SIMFFD_FN inline
 #else
 #define SIMFFD_FN
-// One sheet cell's contribution to a lattice vertex (DESIGN §5, eq. 4–6): `d` = r_j − c_i,
-// `u` the fold axis, `v` the in-plane axis across it, `n` = e_z, `h_v` the cell size along
-// v, `fold` the accumulated A_i. Zero outside the window.
-SIMFFD_FN vec3 simffd_fold_displacement(vec3 d, vec3 u, vec3 v, vec3 n, float h_v, float fold,
-                                        float lift, float pull, float falloff, int shape) {
-    float a = dot(d, u);
-    float b = dot(d, v) / h_v;
-    float w = simffd_window(b, falloff, shape);
-    if (w == 0.0f) return vec3(0.0f);
-    return (fold * abs(a) * w) * (lift * n - (pull * b) * v);
-}
-
-// Strain limiting (DESIGN §6): the move of vertex x_v that brings its spring to x_u back to
-// (1+τ)·L0, as (move, 1) when the spring is over-stretched, else (0, 0). The move is half
-// the excess, or all of it when the other end is pinned.
-SIMFFD_FN vec4 simffd_spring_correction(vec3 x_v, vec3 x_u, float rest_length, float tau,
-                                        bool other_pinned) {
-    vec3 d = x_u - x_v;
-    float len = length(d);
-    float limit = (1.0f + tau) * rest_length;
-    if (!(len > limit)) return vec4(0.0f);
-    float share = other_pinned ? 1.0f : 0.5f;
-    return vec4(d * ((len - limit) / len * share), 1.0f);
-}
-
-// New position of a free vertex from its summed corrections (xyz) and their count (w).
-SIMFFD_FN vec3 simffd_relaxed_position(vec3 x_v, vec4 corrections, float omega) {
-    return corrections.w > 0.0f ? x_v + vec3(corrections) * (omega / corrections.w) : x_v;
-}
-
 #endif
 
 const float SIMFFD_PI = 3.14159265358979f;
@@ -106,6 +76,12 @@ SIMFFD_FN TetPick simffd_pick_tet(vec3 local, int parity) {
     }
     if (parity != 0) r.corners = r.corners ^ ivec4(1);
     return r;
+}
+
+// The lattice cell of a point in grid coordinates, clamped to the lattice: clamping in float
+// first makes truncation equal to floor and keeps far-away points from overflowing an int.
+SIMFFD_FN ivec3 simffd_cell_of(vec3 grid, ivec3 cells) {
+    return ivec3(clamp(grid, vec3(0.0f), vec3(cells - ivec3(1))));
 }
 
 // Corner numbers of tetrahedron `tet` (0..4) of a cell of the given parity.
@@ -180,9 +156,9 @@ SIMFFD_FN float simffd_triangle_value(float a, float b, float c) {
 // reach their thresholds. Face values are (T, dP/dt, area, 0); area 0 means empty.
 SIMFFD_FN float simffd_drive(vec4 face_i, vec4 face_j, float alpha, float beta,
                              float t_thresh, float p_thresh) {
-    bool active = face_i.z > 0.0f && face_j.z > 0.0f && face_i.x >= t_thresh &&
-                  face_j.x >= t_thresh && face_i.y >= p_thresh && face_j.y >= p_thresh;
-    return active ? alpha * (face_i.x - face_j.x) + beta * (face_i.y - face_j.y) : 0.0f;
+    bool engaged = face_i.z > 0.0f && face_j.z > 0.0f && face_i.x >= t_thresh &&
+                   face_j.x >= t_thresh && face_i.y >= p_thresh && face_j.y >= p_thresh;
+    return engaged ? alpha * (face_i.x - face_j.x) + beta * (face_i.y - face_j.y) : 0.0f;
 }
 
 // Accumulate a rate into an angle-like state, optionally clamped to |value| <= limit
@@ -207,14 +183,16 @@ SIMFFD_FN float simffd_window(float b, float f, int shape) {
     return abs(b) < f ? cos(b * (SIMFFD_PI / (2.0f * f))) : 0.0f;
 }
 
-// Integer hash (PCG-style) for the seeded random fold-axis policy.
+// PCG hash (Jarzynski & Olano 2020) and a 3-input form chained through it, for the seeded
+// random fold-axis policy: every input bit affects every output bit.
+SIMFFD_FN uint simffd_pcg(uint v) {
+    uint state = v * 747796405u + 2891336453u;
+    uint word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+
 SIMFFD_FN uint simffd_hash3(uint a, uint b, uint c) {
-    uint h = a * 747796405u + 2891336453u;
-    h = (h ^ (h >> 16u)) * 2246822519u + b;
-    h = (h ^ (h >> 13u)) * 3266489917u + c;
-    h = h ^ (h >> 16u);
-    h = h * 747796405u + 2891336453u;
-    return h ^ (h >> 15u);
+    return simffd_pcg(a ^ simffd_pcg(b ^ simffd_pcg(c)));
 }
 
 // Fold axis of sheet cell (i, j): 0 = e_x, 1 = e_y.

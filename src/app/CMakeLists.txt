@@ -1,1 +1,50 @@
-# owned by its workstream; filled in as the code lands
+# The simffd CLI and its headless renderer — an application linking simffd::vulkan.
+# Everything but main() is in simffd_app_lib so tests/app can link it.
+find_package(assimp CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_program(SIMFFD_GLSLANG_VALIDATOR glslangValidator REQUIRED)
+
+# The renderer's shaders, compiled at build time to SPIR-V headers in the build tree only
+# (const uint32_t NAME[] = {...}).
+set(SIMFFD_APP_SPIRV_DIR ${CMAKE_CURRENT_BINARY_DIR}/spirv)
+set(SIMFFD_APP_SPIRV_HEADERS)
+foreach(stage vert frag)
+    set(src ${PROJECT_SOURCE_DIR}/shaders/render.${stage})
+    set(header ${SIMFFD_APP_SPIRV_DIR}/render_${stage}_spv.h)
+    add_custom_command(
+        OUTPUT ${header}
+        COMMAND ${CMAKE_COMMAND} -E make_directory ${SIMFFD_APP_SPIRV_DIR}
+        COMMAND ${SIMFFD_GLSLANG_VALIDATOR} -V --target-env vulkan1.0 --quiet
+                --vn simffd_render_${stage}_spv -o ${header} ${src}
+        DEPENDS ${src}
+        COMMENT "SPIR-V render.${stage}"
+        VERBATIM)
+    list(APPEND SIMFFD_APP_SPIRV_HEADERS ${header})
+endforeach()
+
+add_library(simffd_app_lib STATIC
+    cli.cpp cli.hpp
+    image.cpp image.hpp
+    mesh_io.cpp mesh_io.hpp
+    renderer.cpp renderer.hpp
+    run.cpp run.hpp
+    scene.cpp scene.hpp
+    ${SIMFFD_APP_SPIRV_HEADERS})
+target_include_directories(simffd_app_lib
+    PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+    PRIVATE ${SIMFFD_APP_SPIRV_DIR})
+target_link_libraries(simffd_app_lib
+    PUBLIC simffd::vulkan simffd_burn nlohmann_json::nlohmann_json
+    PRIVATE assimp::assimp CLI11::CLI11)
+target_compile_features(simffd_app_lib PUBLIC cxx_std_20)
+# `VkFooCreateInfo info{VK_STRUCTURE_TYPE_...}` zero-fills the rest on purpose.
+target_compile_options(simffd_app_lib PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+# The generated headers use uint32_t.
+set_source_files_properties(renderer.cpp PROPERTIES COMPILE_OPTIONS "-include;cstdint")
+
+add_executable(simffd_cli main.cpp)
+target_link_libraries(simffd_cli PRIVATE simffd_app_lib)
+set_target_properties(simffd_cli PROPERTIES
+    OUTPUT_NAME simffd
+    RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,5 +1,6 @@
 #include "image.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <random>

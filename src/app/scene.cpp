@@ -21,15 +21,16 @@ Scene builtin_scene(const std::string& name) {
         // Library defaults for the match (alpha, beta, thresholds); the relaxation gets
         // enough iterations to end within 1% of (1+τ) (DESIGN §6).
         s.deformer.relax.iterations = 32;
-        s.camera = {};
+        s.camera.margin = 1.2f;
         s.camera.target_offset = {0.0f, 0.0f, 0.3f};
     } else if (name == "sheet") {
         s.model = Model::sheet;
         s.mesh.target_vertices = 20000;
         // A thin sheet: the flame below barely reaches the other face.
         s.burn.plume_drop = 0.01f;
-        s.deformer.sheet.max_fold = 0.25f;
-        s.deformer.relax.iterations = 64;
+        // Folds clamped and enough Jacobi iterations to end near (1+τ) with no inverted tets.
+        s.deformer.sheet.max_fold = 0.15f;
+        s.deformer.relax.iterations = 128;
         s.camera.azimuth_deg = -60.0f;
         s.camera.elevation_deg = 40.0f;
         s.camera.margin = 1.25f;
@@ -240,7 +241,8 @@ json scene_to_json(const Scene& s) {
           {"pull", sh.pull},
           {"falloff", sh.falloff},
           {"window", enum_name(sh.window)},
-          {"axis_policy", enum_name(sh.axis_policy)}}},
+          {"axis_policy", enum_name(sh.axis_policy)},
+          {"seed", sh.seed}}},
         {"relax", {{"tau", d.relax.tau}, {"omega", d.relax.omega}, {"iterations", d.relax.iterations}}}};
     j["burn"] = {{"ambient_temperature", b.ambient_temperature},
                  {"initial_fuel", b.initial_fuel},
@@ -351,6 +353,7 @@ Scene scene_from_json(const json& j) {
                 x.get("falloff", p.falloff);
                 x.get_enum("window", p.window);
                 x.get_enum("axis_policy", p.axis_policy);
+                x.get("seed", p.seed);
             }
             if (r.has("relax")) {
                 Reader x = r.object("relax");

@@ -346,15 +346,14 @@ void BurnSim::step(std::span<const glm::vec3> world, float dt) {
 
     for (int r = 0; r < reactions; ++r) {
         for (int s = 0; s < diffusions; ++s) {
-            // Jacobi: T_scratch from T, then swap.
-            parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
-                for (std::size_t n = begin; n < end; ++n) {
-                    float acc = 0.0f, t = T_[n];
-                    for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i)
-                        acc += adj_weights_[i] * (T_[adj_nodes_[i]] - t);
-                    T_scratch_[n] = t + hd * p.diffusivity * acc;
-                }
-            });
+            // Jacobi: T_scratch from T, then swap. Serial: a substep is far too short to
+            // pay for starting threads.
+            for (std::size_t n = 0; n < node_count_; ++n) {
+                float acc = 0.0f, t = T_[n];
+                for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i)
+                    acc += adj_weights_[i] * (T_[adj_nodes_[i]] - t);
+                T_scratch_[n] = t + hd * p.diffusivity * acc;
+            }
             std::swap(T_, T_scratch_);
         }
         // Local processes per node; exponential updates are stable for any step.

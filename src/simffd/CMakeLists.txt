@@ -21,5 +21,6 @@ target_include_directories(simffd_core
     PRIVATE ${PROJECT_SOURCE_DIR}/shaders)  # simffd_shared.glsl, shared with the shaders
 target_link_libraries(simffd_core PUBLIC glm::glm Threads::Threads)
 # The reference must round like the spec's formulas read: no fused multiply-adds.
-target_compile_options(simffd_core PRIVATE -ffp-contract=off -Wall -Wextra)
+# -fno-math-errno changes no result; it lets sqrt be one instruction.
+target_compile_options(simffd_core PRIVATE -ffp-contract=off -fno-math-errno -Wall -Wextra)
 target_compile_definitions(simffd_core PRIVATE SIMFFD_VERSION="${PROJECT_VERSION}")

@@ -23,6 +23,7 @@ void validate_settings(const DeformerSettings& s) {
     if (!(std::abs(glm::determinant(glm::mat3(s.object_to_world))) > 0.0f))
         throw Error("object_to_world must be invertible");
     if (s.threads < 0) throw Error("threads must be >= 0 (0 = hardware concurrency)");
+    if (s.explicit_frame) validate_frame(s.frame);
 }
 
 Binding make_binding(const MeshView& mesh, const DeformerSettings& s) {

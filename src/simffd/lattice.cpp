@@ -36,18 +36,22 @@ glm::vec3 Lattice::to_grid(glm::vec3 p) const {
                      glm::dot(d, frame.z) / h.z);
 }
 
-void validate_lattice(const Lattice& l) {
+void validate_frame(const Frame& f) {
     const float eps = 1e-4f;
-    const glm::vec3 axes[3] = {l.frame.x, l.frame.y, l.frame.z};
-    for (const auto& a : axes)
+    if (!(std::isfinite(f.origin.x) && std::isfinite(f.origin.y) && std::isfinite(f.origin.z)))
+        throw Error("lattice frame origin must be finite");
+    for (const glm::vec3& a : {f.x, f.y, f.z})
         if (!(std::abs(glm::length(a) - 1.0f) < eps))
             throw Error("lattice frame axes must be unit length");
-    if (std::abs(glm::dot(l.frame.x, l.frame.y)) > eps ||
-        std::abs(glm::dot(l.frame.y, l.frame.z)) > eps ||
-        std::abs(glm::dot(l.frame.x, l.frame.z)) > eps)
+    if (!(std::abs(glm::dot(f.x, f.y)) <= eps && std::abs(glm::dot(f.y, f.z)) <= eps &&
+          std::abs(glm::dot(f.x, f.z)) <= eps))
         throw Error("lattice frame axes must be orthogonal");
-    if (glm::dot(glm::cross(l.frame.x, l.frame.y), l.frame.z) < 0.0f)
+    if (!(glm::dot(glm::cross(f.x, f.y), f.z) > 0.0f))
         throw Error("lattice frame must be right-handed");
+}
+
+void validate_lattice(const Lattice& l) {
+    validate_frame(l.frame);
     for (int a = 0; a < 3; ++a) {
         if (!(std::isfinite(l.extent[a]) && l.extent[a] > 0.0f))
             throw Error("lattice extent along axis " + std::to_string(a) +

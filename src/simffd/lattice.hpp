@@ -55,7 +55,11 @@ struct Lattice {
     glm::vec3 to_grid(glm::vec3 p) const;
 };
 
-// Throws simffd::Error unless the frame is orthonormal and right-handed, extents are
+// Throws simffd::Error unless the frame's origin is finite and its axes orthonormal and
+// right-handed (to 1e-4).
+void validate_frame(const Frame& frame);
+
+// Throws simffd::Error unless the frame is valid (validate_frame), extents are
 // positive and finite, and the resolution is within 1..kMaxCellsPerAxis and kMaxCells.
 void validate_lattice(const Lattice& lattice);
 

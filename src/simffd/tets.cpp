@@ -20,7 +20,7 @@ struct CellCoords {
 };
 
 CellCoords cell_of(const Lattice& l, glm::vec3 grid) {
-    glm::ivec3 cell = glm::clamp(glm::ivec3(glm::floor(grid)), glm::ivec3(0), l.cells - 1);
+    const glm::ivec3 cell = shared::simffd_cell_of(grid, l.cells);
     return {cell, grid - glm::vec3(cell)};
 }
 
@@ -185,7 +185,7 @@ void apply_deformation(const Lattice& l, std::span<const glm::vec3> deformed,
                     std::size_t(l.cell_index(cc.cell.x, cc.cell.y, cc.cell.z)) * kTetsPerCell + std::size_t(pick.tet);
                 glm::vec3 n = p.normal_matrices[tet] * mesh.normal(v);
                 const float len2 = glm::dot(n, n);
-                store(out.normals, out.normal_stride, v, len2 > 0.0f ? n / std::sqrt(len2) : glm::vec3(0.0f));
+                store(out.normals, out.normal_stride, v, len2 > 0.0f ? n * (1.0f / std::sqrt(len2)) : glm::vec3(0.0f));
             }
         }
     });

@@ -34,7 +34,9 @@ std::vector<int> face_of_triangles(const FaceBins& b, std::size_t tri_count, std
             std::uint32_t t = b.triangles[e];
             EXPECT_LT(t, tri_count);
             if (t >= tri_count) continue;
-            if (e > b.offsets[face]) EXPECT_LT(b.triangles[e - 1], t) << "not ascending in face " << face;
+            if (e > b.offsets[face]) {
+                EXPECT_LT(b.triangles[e - 1], t) << "not ascending in face " << face;
+            }
             EXPECT_EQ(f[t], -1) << "triangle " << t << " binned twice";
             f[t] = int(face);
         }

@@ -13,7 +13,8 @@ set_target_properties(simffd_vulkan PROPERTIES EXPORT_NAME vulkan OUTPUT_NAME si
 target_compile_features(simffd_vulkan PUBLIC cxx_std_20)
 target_link_libraries(simffd_vulkan PUBLIC simffd_core Vulkan::Vulkan)
 target_include_directories(simffd_vulkan PRIVATE ${PROJECT_SOURCE_DIR}/shaders)
-target_compile_options(simffd_vulkan PRIVATE -ffp-contract=off -Wall -Wextra)
+# `VkFooCreateInfo info{VK_STRUCTURE_TYPE_...}` zero-fills the rest on purpose.
+target_compile_options(simffd_vulkan PRIVATE -ffp-contract=off -Wall -Wextra -Wno-missing-field-initializers)
 
 set(SIMFFD_SHADER_DIR ${PROJECT_SOURCE_DIR}/shaders)
 simffd_embed_spirv(simffd_vulkan

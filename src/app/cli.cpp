@@ -1,0 +1,161 @@
+#include "cli.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <simffd/error.hpp>
+#include <simffd/version.hpp>
+
+#include "run.hpp"
+#include "scene.hpp"
+
+namespace simffd::app {
+
+namespace {
+
+// "[#######.......]  12/72 frames  3.4 s" on one line, rewritten in place.
+class Progress {
+public:
+    explicit Progress(bool enabled) : enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
+    ~Progress() {
+        if (enabled_ && drawn_) std::fputc('\n', stderr);
+    }
+    void operator()(int done, int total) {
+        if (!enabled_) return;
+        const int width = 30, fill = total > 0 ? done * width / total : width;
+        double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+        std::fprintf(stderr, "\r[%s%s] %d/%d frames  %.1f s", std::string(fill, '#').c_str(),
+                     std::string(width - fill, '.').c_str(), done, total, s);
+        std::fflush(stderr);
+        drawn_ = true;
+    }
+
+private:
+    bool enabled_, drawn_ = false;
+    std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace
+
+int run_cli(int argc, char** argv) {
+    CLI::App app{"simffd — simulation-guided free-form deformation: burn a match or a sheet "
+                 "of paper, deform it with simffd, render it headless."};
+    app.set_version_flag("--version", std::string("simffd ") + version_string());
+    app.require_subcommand(1);
+
+    // ---- run ----
+    CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, SCENE.json, or --mesh FILE");
+    std::string target, mesh_file, model, out, backend;
+    std::optional<int> frames, width, height, substeps, contact_columns, contact_frames;
+    std::optional<float> dt, tolerance;
+    std::optional<std::uint32_t> seed;
+    std::optional<std::size_t> vertices;
+    bool verify = false, export_meshes = false, no_render = false, quiet = false;
+    run->add_option("scene", target, "match | sheet | path to a scene .json");
+    run->add_option("--mesh", mesh_file, "Mesh file to burn (OBJ, PLY, STL, OFF, glTF, ...)");
+    run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet"}));
+    run->add_option("--frames", frames, "Frames to simulate and render")->check(CLI::Range(1, 100000));
+    run->add_option("--dt", dt, "Simulated seconds per frame")->check(CLI::PositiveNumber);
+    run->add_option("--substeps", substeps, "Burn + deform steps per frame")->check(CLI::Range(1, 1000));
+    run->add_option("--out", out, "Output directory (default out/)");
+    run->add_option("--backend", backend, "Deformer backend (default vulkan)")
+        ->check(CLI::IsMember({"vulkan", "cpu"}));
+    run->add_flag("--verify", verify,
+                  "Recompute every step on the CPU reference and fail if the max GPU-CPU error of any "
+                  "stage exceeds the tolerance");
+    run->add_option("--verify-tolerance", tolerance, "Max relative GPU-CPU error per stage (default 1e-3)")
+        ->check(CLI::PositiveNumber);
+    run->add_flag("--export-meshes", export_meshes, "Write DIR/meshes/frame_NNNN.obj");
+    run->add_flag("--no-render", no_render, "No PNG frames or contact sheet (no Vulkan needed with --backend cpu)");
+    run->add_option("--width", width, "Image width in pixels")->check(CLI::Range(16, 8192));
+    run->add_option("--height", height, "Image height in pixels")->check(CLI::Range(16, 8192));
+    run->add_option("--seed", seed, "Seed of the fuel variation and the sheet's random fold axes");
+    run->add_option("--vertices", vertices, "Target vertex count of the built-in mesh")
+        ->check(CLI::Range(16, 4000000));
+    run->add_option("--contact-columns", contact_columns, "Columns of contact_sheet.png")->check(CLI::Range(1, 64));
+    run->add_option("--contact-frames", contact_frames, "Frames shown in contact_sheet.png")->check(CLI::Range(1, 1024));
+    run->add_flag("--quiet,-q", quiet, "No progress bar or summary on stderr");
+
+    // ---- scene ----
+    CLI::App* scene_cmd = app.add_subcommand("scene", "Print a built-in scene as JSON (a starting point for SCENE.json)");
+    std::string scene_name;
+    scene_cmd->add_option("name", scene_name, "match | sheet")->required()->check(CLI::IsMember({"match", "sheet"}));
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);  // prints help or the usage error; 0 for --help
+    }
+
+    try {
+        if (*scene_cmd) {
+            std::cout << scene_to_json(builtin_scene(scene_name)).dump(2) << "\n";
+            return 0;
+        }
+
+        Scene scene;
+        if (!mesh_file.empty()) {
+            std::string m = !model.empty() ? model : (target == "sheet" ? "sheet" : "match");
+            if (!target.empty() && target != "match" && target != "sheet")
+                throw Error("give either a scene file or --mesh, not both");
+            scene = builtin_scene(m);
+            scene.name = std::filesystem::path(mesh_file).stem().string();
+            scene.mesh.file = mesh_file;
+        } else if (target == "match" || target == "sheet") {
+            scene = builtin_scene(target);
+        } else if (!target.empty()) {
+            scene = load_scene_file(target);
+        } else {
+            throw Error("nothing to run: give match, sheet, a scene .json, or --mesh FILE (see simffd run --help)");
+        }
+        if (!model.empty() && mesh_file.empty() && (target == "match" || target == "sheet") && model != target)
+            throw Error("--model applies to --mesh only");
+
+        RunSettings& r = scene.run;
+        if (frames) r.frames = *frames;
+        if (dt) r.dt = *dt;
+        if (substeps) r.substeps = *substeps;
+        if (!out.empty()) r.out = out;
+        if (!backend.empty()) r.backend = backend;
+        if (verify) r.verify = true;
+        if (tolerance) r.verify_tolerance = *tolerance;
+        if (export_meshes) r.export_meshes = true;
+        if (no_render) r.render = false;
+        if (width) r.width = *width;
+        if (height) r.height = *height;
+        if (seed) r.seed = *seed, scene.deformer.sheet.seed = *seed;
+        if (vertices) scene.mesh.target_vertices = *vertices;
+        if (contact_columns) r.contact_columns = *contact_columns;
+        if (contact_frames) r.contact_frames = *contact_frames;
+        if (r.verify && r.backend != "vulkan")
+            throw Error("--verify compares the Vulkan backend with the CPU reference: it needs --backend vulkan");
+
+        Progress progress(!quiet && isatty(STDERR_FILENO));
+        RunHooks hooks;
+        hooks.quiet = quiet;
+        hooks.progress = [&progress](int done, int total) { progress(done, total); };
+        RunResult result = run_scene(scene, hooks);
+        if (result.exit_code == 3)
+            std::fprintf(stderr, "simffd: verification failed: max GPU-CPU error %.3e > tolerance %.3e\n",
+                         result.verify.max(), double(scene.run.verify_tolerance));
+        return result.exit_code;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "simffd: error: %s\n", e.what());
+        return 1;
+    } catch (...) {
+        std::fprintf(stderr, "simffd: error: unknown exception\n");
+        return 1;
+    }
+}
+
+}  // namespace simffd::app

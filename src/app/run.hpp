@@ -1,0 +1,58 @@
+// One `simffd run`: burn simulation → deformer (Vulkan or CPU) → renderer, frame by frame,
+// with the outputs of DIR (frames/, meshes/, summary.json, contact_sheet.png).
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include <simffd/deformer.hpp>
+
+#include "scene.hpp"
+
+namespace simffd::app {
+
+// Max GPU−CPU difference per stage, relative to the largest magnitude of the CPU stage
+// (so 1e-3 means 0.1% of the stage's range), over every step of the run.
+struct StageErrors {
+    double face_values = 0, drive = 0, state = 0, lattice_deformed = 0, lattice_relaxed = 0,
+           positions = 0, normals = 0;
+    double max() const;
+    nlohmann::json to_json() const;
+};
+StageErrors compare_stages(const StageData& gpu, const StageData& cpu);
+
+struct FrameRecord {
+    int frame = 0;
+    double time = 0;            // simulated seconds at the end of the frame
+    float tip_angle_deg = 0;    // match: free-end axis elevation (world z); sheet: 0
+    float tip_lift = 0;         // match: free-end centre, sheet: max corner, rise in z
+    float max_lift = 0;         // max over vertices of z − z_rest
+    float max_stretch = 1;      // worst spring L/L0 after relaxation
+    std::size_t inverted_tets = 0;
+    float max_temperature = 0, burning_fraction = 0, charred_fraction = 0;
+};
+
+struct RunResult {
+    int exit_code = 0;          // 0 ok, 3 verification failed
+    nlohmann::json summary;
+    std::vector<FrameRecord> frames;
+    StageErrors verify;
+    std::string device;
+};
+
+struct RunHooks {
+    std::function<void(int done, int total)> progress;  // after every frame
+    bool quiet = false;                                  // no summary on stderr
+};
+
+// Runs the scene and writes its outputs under scene.run.out. Throws simffd::Error (or
+// simffd::vk::VulkanError) on failure, after removing nothing that was written.
+RunResult run_scene(const Scene& scene, const RunHooks& hooks = {});
+
+// The mesh of a scene: the built-in one or the file (normalised if asked).
+Mesh scene_mesh(const Scene& scene);
+
+}  // namespace simffd::app

@@ -1,0 +1,845 @@
+// VulkanDeformer: the stages of DESIGN §7 as compute dispatches on one queue. The binding
+// (simffd::make_binding, the same tables the CPU reference gathers over) is uploaded once;
+// each step is average → drive → lattice → relax (K dispatches) → stats → apply.
+//
+// Large meshes: a storage-buffer binding may not exceed maxStorageBufferRange, so the
+// per-vertex buffers (rest vertices, output) and the bin tables are split into chunks, one
+// descriptor set and dispatch each. Chunk starts are multiples of kChunkGranule elements,
+// which keeps every binding offset of simffd's own buffers a multiple of 256 bytes (the
+// largest minStorageBufferOffsetAlignment allowed); offsets into the caller's buffers are
+// aligned down and the remainder passed to the kernel as a word offset.
+#include <simffd/vulkan.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include <simffd/tets.hpp>
+
+#include "check.hpp"
+#include "layout.hpp"
+#include "resources.hpp"
+
+#include "apply_spv.h"
+#include "average_spv.h"
+#include "drive_spv.h"
+#include "match_lattice_spv.h"
+#include "relax_spv.h"
+#include "sheet_lattice_spv.h"
+#include "stats_spv.h"
+
+namespace simffd::vk {
+
+using detail::Buffer;
+using detail::BufferRange;
+using detail::Kernel;
+using detail::MemoryUse;
+
+namespace {
+
+constexpr VkDeviceSize kChunkGranule = 256;
+constexpr VkDeviceSize kRestVertexBytes = 6 * sizeof(float);  // position, normal
+constexpr VkDeviceSize kBinEntryBytes = sizeof(glm::uvec4);    // triangle, v0, v1, v2
+// Timestamps: before averaging, after averaging, after drive+lattice, after relax+stats,
+// after apply.
+constexpr std::uint32_t kTimestampCount = 5;
+
+constexpr VkBufferUsageFlags kStorage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                        VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+                                        VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+
+// A run of elements [first, first + count) handled by one dispatch.
+struct Chunk {
+    std::uint32_t first = 0;
+    std::uint32_t count = 0;
+};
+
+// Splits `total` elements into chunks of at most `per_chunk` (at least one chunk).
+std::vector<Chunk> split(std::size_t total, std::size_t per_chunk) {
+    std::vector<Chunk> chunks;
+    for (std::size_t first = 0; first < total || chunks.empty(); first += per_chunk)
+        chunks.push_back({std::uint32_t(first), std::uint32_t(std::min(per_chunk, total - first))});
+    return chunks;
+}
+
+VkDeviceSize align_down(VkDeviceSize value, VkDeviceSize alignment) {
+    return value - value % alignment;
+}
+
+VkDeviceSize align_up(VkDeviceSize value, VkDeviceSize alignment) {
+    return (value + alignment - 1) / alignment * alignment;
+}
+
+BufferRange whole(const Buffer& b) { return {b.handle(), 0, VK_WHOLE_SIZE}; }
+
+glm::vec4 v4(glm::vec3 v) { return glm::vec4(v, 0.0f); }
+
+// A descriptor pool sized for `sets` sets of kernels with up to `storage_per_set` storage
+// buffers each (and one uniform buffer).
+VkDescriptorPool create_pool(VkDevice device, std::uint32_t sets, std::uint32_t storage_per_set) {
+    const std::array<VkDescriptorPoolSize, 2> sizes{{
+        {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, sets},
+        {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, sets * storage_per_set},
+    }};
+    VkDescriptorPoolCreateInfo info{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+    info.maxSets = sets;
+    info.poolSizeCount = std::uint32_t(sizes.size());
+    info.pPoolSizes = sizes.data();
+    VkDescriptorPool pool = VK_NULL_HANDLE;
+    detail::check(vkCreateDescriptorPool(device, &info, nullptr, &pool), "vkCreateDescriptorPool");
+    return pool;
+}
+
+VkDescriptorSet allocate_set(VkDevice device, VkDescriptorPool pool, const Kernel& kernel) {
+    VkDescriptorSetLayout layout = kernel.set_layout();
+    VkDescriptorSetAllocateInfo info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    info.descriptorPool = pool;
+    info.descriptorSetCount = 1;
+    info.pSetLayouts = &layout;
+    VkDescriptorSet set = VK_NULL_HANDLE;
+    detail::check(vkAllocateDescriptorSets(device, &info, &set), "vkAllocateDescriptorSets");
+    return set;
+}
+
+// The rest mesh as the CPU reference keeps it (CpuDeformer copies the view and computes
+// area-weighted normals when it has none), so both backends bind the same data.
+Mesh copy_rest_mesh(const MeshView& view) {
+    validate_mesh(view);
+    Mesh m;
+    m.positions.resize(view.vertex_count);
+    for (std::size_t v = 0; v < view.vertex_count; ++v) m.positions[v] = view.position(v);
+    m.indices.assign(view.indices, view.indices + view.index_count);
+    if (view.normals) {
+        m.normals.resize(view.vertex_count);
+        for (std::size_t v = 0; v < view.vertex_count; ++v) m.normals[v] = view.normal(v);
+    } else {
+        compute_vertex_normals(m);
+    }
+    return m;
+}
+
+// Rotation pivots of the match cells (the centre of each cell's cross-section on its axis)
+// or the sheet's cell centres, exactly as match_lattice / sheet_lattice compute them.
+std::vector<glm::vec4> lattice_pivots(const Lattice& l, Model model) {
+    std::vector<glm::vec4> pivots;
+    pivots.reserve(l.cell_count());
+    if (model == Model::match) {
+        for (int k = 0; k < l.cells.z; ++k)
+            pivots.push_back(v4(l.cell_center(0, 0, k) +
+                                (0.5f * float(l.cells.x - 1) * l.cell_size().x) * l.frame.x +
+                                (0.5f * float(l.cells.y - 1) * l.cell_size().y) * l.frame.y));
+    } else {
+        for (int j = 0; j < l.cells.y; ++j)
+            for (int i = 0; i < l.cells.x; ++i) pivots.push_back(v4(l.cell_center(i, j, 0)));
+    }
+    return pivots;
+}
+
+gpu::GpuParams make_params(const Binding& b, const DeformerSettings& s) {
+    const Lattice& l = b.lattice;
+    const bool match = b.model == Model::match;
+    gpu::GpuParams p{};
+    p.lattice_origin = v4(l.frame.origin);
+    p.lattice_x = v4(l.frame.x);
+    p.lattice_y = v4(l.frame.y);
+    p.lattice_z = v4(l.frame.z);
+    p.lattice_cell_size = v4(l.cell_size());
+    p.lattice_cells = glm::ivec4(l.cells, match ? gpu::SIMFFD_MODEL_MATCH : gpu::SIMFFD_MODEL_SHEET);
+    p.object_to_world = s.object_to_world;
+    // As apply_deformation: the inverse transpose of the upper 3×3.
+    p.normal_to_world = glm::mat4(glm::transpose(glm::inverse(glm::mat3(s.object_to_world))));
+    if (match)
+        p.drive = {s.match.alpha, s.match.beta, s.match.temperature_threshold, s.match.pyrolysis_threshold};
+    else
+        p.drive = {s.sheet.alpha, s.sheet.beta, s.sheet.temperature_threshold, s.sheet.pyrolysis_threshold};
+    p.accumulate = {match ? s.match.max_angle : s.sheet.max_fold,
+                    (match ? s.match.instantaneous : s.sheet.instantaneous) ? 1.0f : 0.0f, 0.0f, 0.0f};
+    p.sheet_shape = {s.sheet.lift, s.sheet.pull, s.sheet.falloff, 0.0f};
+    p.sheet_policy = {std::uint32_t(s.sheet.window), std::uint32_t(s.sheet.axis_policy), s.sheet.seed, 0u};
+    p.match_chain = {match ? anchor_slice(l, s.match.anchor) : 0, 0, 0, 0};
+    p.relax = {s.relax.tau, s.relax.omega, 0.0f, 0.0f};
+    return p;
+}
+
+// Host data bound for upload into a device buffer.
+struct Upload {
+    Buffer* target;
+    const void* data;
+    VkDeviceSize bytes;
+};
+
+}  // namespace
+
+struct VulkanDeformer::Impl {
+    std::shared_ptr<Context> ctx;
+    VkDevice device = VK_NULL_HANDLE;
+    DeformerSettings settings;
+    Binding binding;
+    std::size_t vertex_count = 0;
+    std::size_t triangle_count = 0;
+    VkDeviceSize max_binding = 0;     // bytes of the largest binding simffd makes
+    VkDeviceSize offset_alignment = 0;  // minStorageBufferOffsetAlignment
+
+    // Kernels, created once.
+    std::unique_ptr<Kernel> average_kernel, drive_kernel, lattice_kernel, relax_kernel,
+        stats_kernel, apply_kernel;
+
+    // Built once: parameters, mesh and binding tables.
+    Buffer params, face_offsets, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
+        spring_neighbours, spring_rest_lengths, pinned, edges, edge_rest_lengths, rest_vertices;
+    // Per-step stage outputs; relaxed[(K−1)%2] holds the relaxed lattice.
+    Buffer face_values, drive, state, lattice_deformed, relaxed[2];
+    Buffer field_staging, fields;  // host fields: staging → device, both arrays in one buffer
+    VkDeviceSize pyrolysis_offset = 0;  // of the pyrolysis array within field_staging/fields
+    Buffer stats;                       // host-visible: read by stats()
+    Buffer internal_output;
+    VkQueryPool timestamps = VK_NULL_HANDLE;
+
+    std::vector<Chunk> bin_chunks, vertex_chunks;
+
+    // What the per-chunk sets bind, and where the fields come from.
+    VertexBufferTarget target;
+    bool fields_on_host = true;       // false after set_device_fields()
+    bool fields_ready = false;        // some fields were given
+    FieldDomain domain = FieldDomain::per_vertex;  // of the fields in use
+    DeviceFields device_fields;
+
+    VkDescriptorPool static_pool = VK_NULL_HANDLE;  // drive, lattice, relax, stats
+    VkDescriptorPool average_pool = VK_NULL_HANDLE; // rebuilt with the field source
+    VkDescriptorPool apply_pool = VK_NULL_HANDLE;   // rebuilt with the output target
+    VkDescriptorSet drive_set = VK_NULL_HANDLE, lattice_set = VK_NULL_HANDLE,
+                    stats_set = VK_NULL_HANDLE;
+    std::array<VkDescriptorSet, 3> relax_sets{};  // deformed→r0, r0→r1, r1→r0
+    std::vector<VkDescriptorSet> average_sets;
+    std::vector<gpu::AveragePush> average_pushes;
+    std::vector<VkDescriptorSet> apply_sets;
+    std::vector<gpu::ApplyPush> apply_pushes;
+
+    StageTimings last_timings;
+
+    Impl(std::shared_ptr<Context> context, const MeshView& mesh, const DeformerSettings& s,
+         const VulkanDeformerOptions& options);
+    ~Impl();
+
+    const Buffer& relaxed_result() const { return relaxed[(settings.relax.iterations - 1) % 2]; }
+    MeshView counts_view() const;  // a view with only the counts, for validate_fields
+    void check_binding_size(VkDeviceSize bytes, const char* what) const;
+
+    void create_kernels(std::uint32_t workgroup_size);
+    void upload_all(std::span<const Upload> uploads);
+    void build_static_sets();
+    void build_average_sets();
+    void build_apply_sets(const VertexBufferTarget& t);
+    VkBuffer output_buffer() const {
+        return target.buffer ? target.buffer : internal_output.handle();
+    }
+
+    void record_average(VkCommandBuffer cmd) const;
+    void record_apply(VkCommandBuffer cmd) const;
+    void read_timings();
+};
+
+MeshView VulkanDeformer::Impl::counts_view() const {
+    MeshView m;
+    m.vertex_count = vertex_count;
+    m.index_count = 3 * triangle_count;
+    return m;
+}
+
+void VulkanDeformer::Impl::check_binding_size(VkDeviceSize bytes, const char* what) const {
+    if (bytes > max_binding)
+        throw Error(std::string("VulkanDeformer: ") + what + " needs a " + std::to_string(bytes) +
+                    "-byte storage-buffer binding; the limit is " + std::to_string(max_binding) +
+                    " bytes (maxStorageBufferRange or VulkanDeformerOptions::max_binding_bytes)");
+}
+
+VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& view,
+                           const DeformerSettings& s, const VulkanDeformerOptions& options)
+    : ctx(std::move(context)), settings(s) {
+    if (!ctx) throw Error("VulkanDeformer: the context is null");
+    device = ctx->device();
+    const VkPhysicalDeviceLimits& limits = ctx->properties().limits;
+    max_binding = limits.maxStorageBufferRange;
+    if (options.max_binding_bytes > 0) max_binding = std::min(max_binding, options.max_binding_bytes);
+    offset_alignment = std::max<VkDeviceSize>(limits.minStorageBufferOffsetAlignment, 4);
+    if (options.workgroup_size < 1 || options.workgroup_size > limits.maxComputeWorkGroupSize[0] ||
+        options.workgroup_size > limits.maxComputeWorkGroupInvocations)
+        throw Error("VulkanDeformer: workgroup_size " + std::to_string(options.workgroup_size) +
+                    " is outside 1.." + std::to_string(limits.maxComputeWorkGroupSize[0]));
+
+    const Mesh rest = copy_rest_mesh(view);
+    binding = make_binding(rest.view(), settings);
+    vertex_count = rest.positions.size();
+    triangle_count = rest.indices.size() / 3;
+    const Lattice& l = binding.lattice;
+    const std::size_t lattice_vertices = l.vertex_count();
+    const std::size_t cells = l.cell_count();
+    const std::size_t faces = binding.faces.face_count();
+    const std::size_t entries = binding.faces.triangles.size();
+    if (vertex_count > UINT32_MAX / 8 || entries > UINT32_MAX / 8)
+        throw Error("VulkanDeformer: meshes above 2^29 vertices or triangles are not supported");
+
+    // Whole-bound buffers must each fit one binding (the field arrays are checked when
+    // bound, for their domain); the chunked ones are split below.
+    const std::size_t field_count = std::max(vertex_count, triangle_count);
+    check_binding_size(binding.springs.neighbours.size() * sizeof(std::uint32_t), "the spring adjacency");
+    check_binding_size(binding.springs.edges.size() * sizeof(glm::uvec2), "the spring list");
+    check_binding_size(std::max(lattice_vertices * sizeof(glm::vec4), faces * sizeof(glm::vec4)),
+                       "the lattice");
+    const VkDeviceSize granule_bytes = kChunkGranule * std::max(kRestVertexBytes, kBinEntryBytes);
+    if (max_binding < granule_bytes)
+        throw Error("VulkanDeformer: max_binding_bytes " + std::to_string(max_binding) +
+                    " is below the smallest chunk (" + std::to_string(granule_bytes) + " bytes)");
+    bin_chunks = split(entries, align_down(max_binding / kBinEntryBytes, kChunkGranule));
+
+    create_kernels(options.workgroup_size);
+
+    // The tables, in the layouts the kernels read (vec4 for vec3: std430 pads vec3 to 16).
+    const gpu::GpuParams host_params = make_params(binding, settings);
+    std::vector<glm::uvec4> host_entries(entries);
+    for (std::size_t e = 0; e < entries; ++e) {
+        const std::uint32_t t = binding.faces.triangles[e];
+        host_entries[e] = {t, rest.indices[3 * t], rest.indices[3 * t + 1], rest.indices[3 * t + 2]};
+    }
+    std::vector<glm::vec4> host_rest_lattice(lattice_vertices);
+    for (std::size_t v = 0; v < lattice_vertices; ++v) host_rest_lattice[v] = v4(binding.rest_lattice[v]);
+    const std::vector<glm::vec4> host_pivots = lattice_pivots(l, binding.model);
+    std::vector<std::uint32_t> host_pinned(lattice_vertices, 0);
+    for (std::size_t v = 0; v < binding.pinned.size(); ++v) host_pinned[v] = binding.pinned[v];
+    std::vector<float> host_rest_vertices(6 * vertex_count);
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+        std::memcpy(&host_rest_vertices[6 * v], &rest.positions[v], 3 * sizeof(float));
+        std::memcpy(&host_rest_vertices[6 * v + 3], &rest.normals[v], 3 * sizeof(float));
+    }
+    const Springs& sp = binding.springs;
+    auto bytes = [](const auto& vec) { return VkDeviceSize(vec.size() * sizeof(vec[0])); };
+
+    const Context& c = *ctx;
+    params = Buffer(c, sizeof host_params, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::device);
+    face_offsets = Buffer(c, bytes(binding.faces.offsets), kStorage, MemoryUse::device);
+    bin_entries = Buffer(c, bytes(host_entries), kStorage, MemoryUse::device);
+    bin_areas = Buffer(c, bytes(binding.faces.areas), kStorage, MemoryUse::device);
+    rest_lattice = Buffer(c, bytes(host_rest_lattice), kStorage, MemoryUse::device);
+    pivots = Buffer(c, bytes(host_pivots), kStorage, MemoryUse::device);
+    spring_offsets = Buffer(c, bytes(sp.offsets), kStorage, MemoryUse::device);
+    spring_neighbours = Buffer(c, bytes(sp.neighbours), kStorage, MemoryUse::device);
+    spring_rest_lengths = Buffer(c, bytes(sp.rest_lengths), kStorage, MemoryUse::device);
+    pinned = Buffer(c, bytes(host_pinned), kStorage, MemoryUse::device);
+    edges = Buffer(c, bytes(sp.edges), kStorage, MemoryUse::device);
+    edge_rest_lengths = Buffer(c, bytes(sp.edge_rest_lengths), kStorage, MemoryUse::device);
+    rest_vertices = Buffer(c, bytes(host_rest_vertices), kStorage, MemoryUse::device);
+
+    face_values = Buffer(c, faces * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    drive = Buffer(c, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
+    state = Buffer(c, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
+    lattice_deformed = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    relaxed[0] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    relaxed[1] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    pyrolysis_offset = align_up(field_count * sizeof(float), kChunkGranule);
+    field_staging = Buffer(c, 2 * pyrolysis_offset, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
+    fields = Buffer(c, 2 * pyrolysis_offset, kStorage, MemoryUse::device);
+    stats = Buffer(c, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::readback);
+    internal_output = Buffer(c, vertex_count * 24, kStorage, MemoryUse::device);
+
+    const Upload uploads[] = {
+        {&params, &host_params, sizeof host_params},
+        {&face_offsets, binding.faces.offsets.data(), bytes(binding.faces.offsets)},
+        {&bin_entries, host_entries.data(), bytes(host_entries)},
+        {&bin_areas, binding.faces.areas.data(), bytes(binding.faces.areas)},
+        {&rest_lattice, host_rest_lattice.data(), bytes(host_rest_lattice)},
+        {&pivots, host_pivots.data(), bytes(host_pivots)},
+        {&spring_offsets, sp.offsets.data(), bytes(sp.offsets)},
+        {&spring_neighbours, sp.neighbours.data(), bytes(sp.neighbours)},
+        {&spring_rest_lengths, sp.rest_lengths.data(), bytes(sp.rest_lengths)},
+        {&pinned, host_pinned.data(), bytes(host_pinned)},
+        {&edges, sp.edges.data(), bytes(sp.edges)},
+        {&edge_rest_lengths, sp.edge_rest_lengths.data(), bytes(sp.edge_rest_lengths)},
+        {&rest_vertices, host_rest_vertices.data(), bytes(host_rest_vertices)},
+    };
+    upload_all(uploads);
+
+    if (ctx->timestamp_valid_bits() > 0) {
+        VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+        info.queryType = VK_QUERY_TYPE_TIMESTAMP;
+        info.queryCount = kTimestampCount;
+        detail::check(vkCreateQueryPool(device, &info, nullptr, &timestamps), "vkCreateQueryPool");
+    }
+    build_static_sets();
+    build_average_sets();
+    build_apply_sets(VertexBufferTarget{});
+}
+
+VulkanDeformer::Impl::~Impl() {
+    // Nothing of ours may be in flight when it is destroyed.
+    if (device) vkDeviceWaitIdle(device);
+    if (timestamps) vkDestroyQueryPool(device, timestamps, nullptr);
+    for (VkDescriptorPool pool : {static_pool, average_pool, apply_pool})
+        if (pool) vkDestroyDescriptorPool(device, pool, nullptr);
+}
+
+void VulkanDeformer::Impl::create_kernels(std::uint32_t wg) {
+    using namespace gpu;
+    auto make = [&](std::span<const std::uint32_t> spirv, std::uint32_t storage, std::uint32_t push,
+                    const char* name) { return std::make_unique<Kernel>(device, spirv, storage, push, wg, name); };
+    average_kernel = make(simffd_spv_average, SIMFFD_AVERAGE_FACE_VALUES, sizeof(AveragePush), "average");
+    drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
+    lattice_kernel = binding.model == Model::match
+                         ? make(simffd_spv_match_lattice, SIMFFD_LATTICE_DEFORMED, sizeof(LatticePush), "match_lattice")
+                         : make(simffd_spv_sheet_lattice, SIMFFD_LATTICE_DEFORMED, sizeof(LatticePush), "sheet_lattice");
+    relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_OUT, sizeof(RelaxPush), "relax");
+    stats_kernel = make(simffd_spv_stats, SIMFFD_STATS_RESULT, sizeof(StatsPush), "stats");
+    apply_kernel = make(simffd_spv_apply, SIMFFD_APPLY_OUTPUT, sizeof(ApplyPush), "apply");
+}
+
+void VulkanDeformer::Impl::upload_all(std::span<const Upload> uploads) {
+    VkDeviceSize total = 0;
+    for (const Upload& u : uploads) total += align_up(u.bytes, 16);
+    Buffer staging(*ctx, total, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
+    VkDeviceSize at = 0;
+    std::vector<VkDeviceSize> offsets;
+    for (const Upload& u : uploads) {
+        if (u.bytes) std::memcpy(static_cast<char*>(staging.mapped()) + at, u.data, u.bytes);
+        offsets.push_back(at);
+        at += align_up(u.bytes, 16);
+    }
+    ctx->submit_and_wait([&](VkCommandBuffer cmd) {
+        detail::barrier_after_everything(cmd);
+        for (std::size_t i = 0; i < uploads.size(); ++i) {
+            if (!uploads[i].bytes) continue;
+            VkBufferCopy region{offsets[i], 0, uploads[i].bytes};
+            vkCmdCopyBuffer(cmd, staging.handle(), uploads[i].target->handle(), 1, &region);
+        }
+    });
+}
+
+void VulkanDeformer::Impl::build_static_sets() {
+    using namespace gpu;
+    static_pool = create_pool(device, 6, 6);
+    const BufferRange p = whole(params);
+
+    drive_set = allocate_set(device, static_pool, *drive_kernel);
+    const BufferRange drive_bindings[] = {whole(face_values), whole(drive), whole(state)};
+    detail::write_set(device, drive_set, p, drive_bindings);
+
+    lattice_set = allocate_set(device, static_pool, *lattice_kernel);
+    const BufferRange lattice_bindings[] = {whole(state), whole(rest_lattice), whole(pivots),
+                                            whole(lattice_deformed)};
+    detail::write_set(device, lattice_set, p, lattice_bindings);
+
+    const Buffer* ins[3] = {&lattice_deformed, &relaxed[0], &relaxed[1]};
+    const Buffer* outs[3] = {&relaxed[0], &relaxed[1], &relaxed[0]};
+    for (int s = 0; s < 3; ++s) {
+        relax_sets[s] = allocate_set(device, static_pool, *relax_kernel);
+        const BufferRange relax_bindings[] = {whole(spring_offsets), whole(spring_neighbours),
+                                              whole(spring_rest_lengths), whole(pinned),
+                                              whole(*ins[s]), whole(*outs[s])};
+        detail::write_set(device, relax_sets[s], p, relax_bindings);
+    }
+
+    stats_set = allocate_set(device, static_pool, *stats_kernel);
+    const BufferRange stats_bindings[] = {whole(edges), whole(edge_rest_lengths), whole(rest_lattice),
+                                          whole(lattice_deformed), whole(relaxed_result()), whole(stats)};
+    detail::write_set(device, stats_set, p, stats_bindings);
+}
+
+void VulkanDeformer::Impl::build_average_sets() {
+    const bool per_triangle = domain == FieldDomain::per_triangle;
+    const std::size_t count = per_triangle ? triangle_count : vertex_count;
+    const VkDeviceSize field_bytes = count * sizeof(float);
+
+    // Where each field array is bound: simffd's own buffer, or the caller's aligned down.
+    struct FieldBinding {
+        BufferRange range;
+        std::uint32_t base;  // first element within the binding
+    };
+    auto bind_field = [&](VkBuffer buffer, VkDeviceSize offset) {
+        const VkDeviceSize start = align_down(offset, offset_alignment);
+        const VkDeviceSize range = offset - start + std::max<VkDeviceSize>(field_bytes, 4);
+        check_binding_size(range, per_triangle ? "a field array (one float per triangle)"
+                                               : "a field array (one float per vertex)");
+        return FieldBinding{{buffer, start, range}, std::uint32_t((offset - start) / sizeof(float))};
+    };
+    const FieldBinding temperature = fields_on_host
+                                         ? bind_field(fields.handle(), 0)
+                                         : bind_field(device_fields.temperature, device_fields.temperature_offset);
+    const FieldBinding pyrolysis = fields_on_host
+                                       ? bind_field(fields.handle(), pyrolysis_offset)
+                                       : bind_field(device_fields.pyrolysis_rate, device_fields.pyrolysis_rate_offset);
+
+    VkDescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()), 6);
+    std::vector<VkDescriptorSet> sets;
+    std::vector<gpu::AveragePush> pushes;
+    try {
+        for (std::size_t c = 0; c < bin_chunks.size(); ++c) {
+            const Chunk& chunk = bin_chunks[c];
+            VkDescriptorSet set = allocate_set(device, pool, *average_kernel);
+            const VkDeviceSize n = std::max<VkDeviceSize>(chunk.count, 1);  // empty tables bind one element
+            const BufferRange bindings[] = {
+                whole(face_offsets),
+                {bin_entries.handle(), chunk.first * kBinEntryBytes, n * kBinEntryBytes},
+                {bin_areas.handle(), chunk.first * sizeof(float), n * sizeof(float)},
+                temperature.range,
+                pyrolysis.range,
+                whole(face_values)};
+            detail::write_set(device, set, whole(params), bindings);
+            gpu::AveragePush push{};
+            push.face_count = std::uint32_t(binding.faces.face_count());
+            push.entry_begin = chunk.first;
+            push.entry_end = chunk.first + chunk.count;
+            push.per_triangle = per_triangle ? 1u : 0u;
+            push.temperature_base = temperature.base;
+            push.pyrolysis_base = pyrolysis.base;
+            push.first_chunk = c == 0 ? 1u : 0u;
+            push.last_chunk = c + 1 == bin_chunks.size() ? 1u : 0u;
+            sets.push_back(set);
+            pushes.push_back(push);
+        }
+    } catch (...) {
+        vkDestroyDescriptorPool(device, pool, nullptr);
+        throw;
+    }
+    if (average_pool) vkDestroyDescriptorPool(device, average_pool, nullptr);
+    average_pool = pool;
+    average_sets = std::move(sets);
+    average_pushes = std::move(pushes);
+}
+
+void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested) {
+    // The internal buffer is the default target: tightly packed position, normal.
+    VertexBufferTarget t = requested;
+    if (!t.buffer) {
+        t = VertexBufferTarget{};
+        t.size = vertex_count * 24;
+    }
+    const VkDeviceSize extent = std::max<VkDeviceSize>(t.position_offset + 12,
+                                                       t.write_normals ? t.normal_offset + 12 : 0);
+    // Vertices per chunk: the rest vertices and the chunk's output range each fit a binding
+    // (the output range may start up to offset_alignment − 4 bytes early).
+    const VkDeviceSize by_rest = max_binding / kRestVertexBytes;
+    const VkDeviceSize by_output = max_binding < extent + offset_alignment
+                                       ? 0
+                                       : (max_binding - extent - offset_alignment) / t.stride + 1;
+    const VkDeviceSize per_chunk = align_down(std::min(by_rest, by_output), kChunkGranule);
+    if (per_chunk == 0)
+        throw Error("VulkanDeformer: set_output: stride " + std::to_string(t.stride) +
+                    " is too large for chunks of " + std::to_string(kChunkGranule) +
+                    " vertices within the " + std::to_string(max_binding) + "-byte binding limit");
+    const std::vector<Chunk> chunks = split(vertex_count, per_chunk);
+    const VkBuffer out = t.buffer ? t.buffer : internal_output.handle();
+
+    VkDescriptorPool pool = create_pool(device, std::uint32_t(chunks.size()), 4);
+    std::vector<VkDescriptorSet> sets;
+    std::vector<gpu::ApplyPush> pushes;
+    try {
+        for (const Chunk& chunk : chunks) {
+            const VkDeviceSize begin = t.offset + VkDeviceSize(chunk.first) * t.stride;
+            const VkDeviceSize start = align_down(begin, offset_alignment);
+            const VkDeviceSize range = begin - start + VkDeviceSize(chunk.count - 1) * t.stride + extent;
+            VkDescriptorSet set = allocate_set(device, pool, *apply_kernel);
+            const BufferRange bindings[] = {
+                whole(rest_lattice), whole(relaxed_result()),
+                {rest_vertices.handle(), chunk.first * kRestVertexBytes, chunk.count * kRestVertexBytes},
+                {out, start, range}};
+            detail::write_set(device, set, whole(params), bindings);
+            gpu::ApplyPush push{};
+            push.vertex_count = chunk.count;
+            push.output_base = std::uint32_t((begin - start) / 4);
+            push.output_stride = t.stride / 4;
+            push.position_offset = t.position_offset / 4;
+            push.normal_offset = t.normal_offset / 4;
+            push.write_normals = t.write_normals ? 1u : 0u;
+            sets.push_back(set);
+            pushes.push_back(push);
+        }
+    } catch (...) {
+        vkDestroyDescriptorPool(device, pool, nullptr);
+        throw;
+    }
+    if (apply_pool) vkDestroyDescriptorPool(device, apply_pool, nullptr);
+    apply_pool = pool;
+    apply_sets = std::move(sets);
+    apply_pushes = std::move(pushes);
+    vertex_chunks = chunks;
+    target = requested;
+}
+
+void VulkanDeformer::Impl::record_average(VkCommandBuffer cmd) const {
+    for (std::size_t c = 0; c < average_sets.size(); ++c) {
+        if (c > 0) detail::barrier_compute_to_compute(cmd);  // the running sums carry over
+        average_kernel->dispatch(cmd, average_sets[c], &average_pushes[c],
+                                 average_pushes[c].face_count);
+    }
+}
+
+void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
+    for (std::size_t c = 0; c < apply_sets.size(); ++c) {
+        // Neighbouring chunks' output bindings can overlap by the alignment slack (never in
+        // the words written); the barrier keeps that provably hazard-free.
+        if (c > 0) detail::barrier_compute_to_compute(cmd);
+        apply_kernel->dispatch(cmd, apply_sets[c], &apply_pushes[c], apply_pushes[c].vertex_count);
+    }
+}
+
+void VulkanDeformer::Impl::read_timings() {
+    if (!timestamps) return;
+    std::array<std::uint64_t, kTimestampCount> ticks{};
+    detail::check(vkGetQueryPoolResults(device, timestamps, 0, kTimestampCount, sizeof ticks, ticks.data(),
+                                        sizeof(std::uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+                  "vkGetQueryPoolResults");
+    const std::uint32_t bits = ctx->timestamp_valid_bits();
+    const std::uint64_t mask = bits >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << bits) - 1;
+    const double ms_per_tick = double(ctx->properties().limits.timestampPeriod) * 1e-6;
+    auto ms = [&](int a, int b) { return double((ticks[b] - ticks[a]) & mask) * ms_per_tick; };
+    last_timings = {ms(0, 1), ms(1, 2), ms(2, 3), ms(3, 4), ms(0, 4)};
+}
+
+VulkanDeformer::VulkanDeformer(std::shared_ptr<Context> context, const MeshView& mesh,
+                               const DeformerSettings& settings, const VulkanDeformerOptions& options)
+    : impl_(std::make_unique<Impl>(std::move(context), mesh, settings, options)) {
+    reset();
+}
+
+VulkanDeformer::~VulkanDeformer() = default;
+
+void VulkanDeformer::set_output(const VertexBufferTarget& t) {
+    const std::string where = "VulkanDeformer::set_output: ";
+    if (!t.buffer) throw Error(where + "buffer is VK_NULL_HANDLE");
+    if (t.stride < 12 || t.stride % 4)
+        throw Error(where + "stride " + std::to_string(t.stride) + " must be >= 12 and a multiple of 4");
+    if (t.offset % 4 || t.position_offset % 4 || t.normal_offset % 4)
+        throw Error(where + "offset, position_offset and normal_offset must be multiples of 4");
+    if (t.position_offset + 12 > t.stride)
+        throw Error(where + "position_offset " + std::to_string(t.position_offset) +
+                    " + 12 bytes exceeds the stride " + std::to_string(t.stride));
+    if (t.write_normals) {
+        if (t.normal_offset + 12 > t.stride)
+            throw Error(where + "normal_offset " + std::to_string(t.normal_offset) +
+                        " + 12 bytes exceeds the stride " + std::to_string(t.stride));
+        if (t.normal_offset < t.position_offset + 12 && t.position_offset < t.normal_offset + 12)
+            throw Error(where + "position (at " + std::to_string(t.position_offset) + ") and normal (at " +
+                        std::to_string(t.normal_offset) + ") overlap");
+    }
+    const VkDeviceSize extent = std::max<VkDeviceSize>(t.position_offset + 12,
+                                                       t.write_normals ? t.normal_offset + 12 : 0);
+    const VkDeviceSize needed = VkDeviceSize(impl_->vertex_count - 1) * t.stride + extent;
+    if (t.size < needed)
+        throw Error(where + "the buffer is too small: " + std::to_string(impl_->vertex_count) +
+                    " vertices at stride " + std::to_string(t.stride) + " need " + std::to_string(needed) +
+                    " bytes from the offset, size is " + std::to_string(t.size));
+    impl_->build_apply_sets(t);
+}
+
+void VulkanDeformer::set_device_fields(const DeviceFields& f) {
+    const std::string where = "VulkanDeformer::set_device_fields: ";
+    if (!f.temperature || !f.pyrolysis_rate)
+        throw Error(where + "temperature and pyrolysis_rate buffers must both be given");
+    if (f.temperature_offset % 4 || f.pyrolysis_rate_offset % 4)
+        throw Error(where + "offsets must be multiples of 4");
+    const bool per_vertex = f.domain == FieldDomain::per_vertex;
+    const VkDeviceSize needed = (per_vertex ? impl_->vertex_count : impl_->triangle_count) * sizeof(float);
+    auto check_size = [&](VkDeviceSize size, const char* name) {
+        if (size != VK_WHOLE_SIZE && size < needed)
+            throw Error(where + name + " holds " + std::to_string(size) + " bytes; " +
+                        std::to_string(needed) + " are needed (one float per " +
+                        (per_vertex ? "vertex)" : "triangle)"));
+    };
+    check_size(f.temperature_size, "temperature");
+    check_size(f.pyrolysis_rate_size, "pyrolysis_rate");
+    Impl& m = *impl_;
+    const DeviceFields previous = m.device_fields;
+    const bool previous_on_host = m.fields_on_host;
+    const FieldDomain previous_domain = m.domain;
+    m.device_fields = f;
+    m.fields_on_host = false;
+    m.domain = f.domain;
+    try {
+        m.build_average_sets();
+    } catch (...) {  // keep the previous, working source
+        m.device_fields = previous;
+        m.fields_on_host = previous_on_host;
+        m.domain = previous_domain;
+        throw;
+    }
+    impl_->fields_ready = true;
+}
+
+void VulkanDeformer::upload_fields(const FieldsView& f) {
+    validate_fields(f, impl_->counts_view());
+    if (f.domain != FieldDomain::per_vertex && f.domain != FieldDomain::per_triangle)
+        throw Error("VulkanDeformer::upload_fields: unknown field domain");
+    char* staging = static_cast<char*>(impl_->field_staging.mapped());
+    std::memcpy(staging, f.temperature, f.count * sizeof(float));
+    std::memcpy(staging + impl_->pyrolysis_offset, f.pyrolysis_rate, f.count * sizeof(float));
+    if (!impl_->fields_on_host || impl_->domain != f.domain) {
+        impl_->fields_on_host = true;
+        impl_->domain = f.domain;
+        impl_->build_average_sets();
+    }
+    impl_->fields_ready = true;
+}
+
+void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
+    if (!(std::isfinite(dt) && dt > 0.0f))
+        throw Error("VulkanDeformer::record: dt must be > 0 and finite, got " + std::to_string(dt));
+    if (!impl_->fields_ready)
+        throw Error("VulkanDeformer::record: no fields yet (call upload_fields or set_device_fields)");
+    Impl& m = *impl_;
+    const Lattice& l = m.binding.lattice;
+    const std::uint32_t lattice_vertices = std::uint32_t(l.vertex_count());
+    const std::uint32_t cells = std::uint32_t(l.cell_count());
+    auto timestamp = [&](std::uint32_t query) {
+        if (m.timestamps) vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, m.timestamps, query);
+    };
+
+    detail::barrier_after_everything(cmd);
+    if (m.timestamps) vkCmdResetQueryPool(cmd, m.timestamps, 0, kTimestampCount);
+    if (m.fields_on_host) {
+        VkBufferCopy region{0, 0, m.fields.size()};
+        vkCmdCopyBuffer(cmd, m.field_staging.handle(), m.fields.handle(), 1, &region);
+    }
+    vkCmdFillBuffer(cmd, m.stats.handle(), 0, VK_WHOLE_SIZE, 0);  // max stretch 0, no inverted tets
+    detail::barrier_transfer_to_compute(cmd);
+    timestamp(0);
+
+    m.record_average(cmd);
+    detail::barrier_compute_to_compute(cmd);
+    timestamp(1);
+
+    const gpu::DrivePush drive_push{dt, cells};
+    m.drive_kernel->dispatch(cmd, m.drive_set, &drive_push, cells);
+    detail::barrier_compute_to_compute(cmd);
+    const gpu::LatticePush lattice_push{lattice_vertices, cells};
+    m.lattice_kernel->dispatch(cmd, m.lattice_set, &lattice_push, lattice_vertices);
+    detail::barrier_compute_to_compute(cmd);
+    timestamp(2);
+
+    const gpu::RelaxPush relax_push{lattice_vertices};
+    for (int it = 0; it < m.settings.relax.iterations; ++it) {
+        if (it > 0) detail::barrier_compute_to_compute(cmd);
+        const VkDescriptorSet set = m.relax_sets[it == 0 ? 0 : (it % 2 == 1 ? 1 : 2)];
+        m.relax_kernel->dispatch(cmd, set, &relax_push, lattice_vertices);
+    }
+    detail::barrier_compute_to_compute(cmd);
+    const gpu::StatsPush stats_push{std::uint32_t(m.binding.springs.edges.size()), cells};
+    m.stats_kernel->dispatch(cmd, m.stats_set, &stats_push,
+                             std::max(stats_push.edge_count, cells * std::uint32_t(kTetsPerCell)));
+    timestamp(3);
+
+    m.record_apply(cmd);
+    timestamp(4);
+    detail::barrier_compute_to_transfer_and_host(cmd);
+}
+
+void VulkanDeformer::step(const FieldsView& fields, float dt) {
+    if (!(std::isfinite(dt) && dt > 0.0f))
+        throw Error("step: dt must be > 0 and finite, got " + std::to_string(dt));
+    upload_fields(fields);
+    impl_->ctx->submit_and_wait([&](VkCommandBuffer cmd) { record(cmd, dt); });
+    impl_->read_timings();
+}
+
+void VulkanDeformer::reset() {
+    Impl& m = *impl_;
+    const VkDeviceSize lattice_bytes = m.binding.lattice.vertex_count() * sizeof(glm::vec4);
+    m.ctx->submit_and_wait([&](VkCommandBuffer cmd) {
+        detail::barrier_after_everything(cmd);
+        for (const Buffer* b : {&m.face_values, &m.drive, &m.state})
+            vkCmdFillBuffer(cmd, b->handle(), 0, VK_WHOLE_SIZE, 0);
+        const VkBufferCopy region{0, 0, lattice_bytes};
+        for (const Buffer* b : {&m.lattice_deformed, &m.relaxed[0], &m.relaxed[1]})
+            vkCmdCopyBuffer(cmd, m.rest_lattice.handle(), b->handle(), 1, &region);
+        detail::barrier_transfer_to_compute(cmd);
+        // The output shows the undeformed mesh (in world space) until the next step.
+        m.record_apply(cmd);
+        detail::barrier_compute_to_transfer_and_host(cmd);
+    });
+    const float one = 1.0f;
+    auto* words = static_cast<std::uint32_t*>(m.stats.mapped());
+    std::memcpy(&words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], &one, sizeof one);
+    std::memcpy(&words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], &one, sizeof one);
+    words[gpu::SIMFFD_STAT_INVERTED_TETS] = 0;
+    m.last_timings = {};
+}
+
+void VulkanDeformer::read_stages(StageData& out) {
+    Impl& m = *impl_;
+    const std::size_t faces = m.binding.faces.face_count();
+    const std::size_t cells = m.binding.lattice.cell_count();
+    const std::size_t lattice_vertices = m.binding.lattice.vertex_count();
+    const VertexBufferTarget t = m.target.buffer ? m.target : [&] {
+        VertexBufferTarget internal;
+        internal.size = m.vertex_count * 24;
+        return internal;
+    }();
+    const VkDeviceSize output_bytes = VkDeviceSize(m.vertex_count - 1) * t.stride +
+                                      std::max<VkDeviceSize>(t.position_offset + 12,
+                                                             t.write_normals ? t.normal_offset + 12 : 0);
+    struct Read {
+        VkBuffer buffer;
+        VkDeviceSize offset, bytes, at;
+    };
+    std::vector<Read> reads = {
+        {m.face_values.handle(), 0, faces * sizeof(glm::vec4), 0},
+        {m.drive.handle(), 0, cells * sizeof(glm::vec2), 0},
+        {m.state.handle(), 0, cells * sizeof(glm::vec2), 0},
+        {m.lattice_deformed.handle(), 0, lattice_vertices * sizeof(glm::vec4), 0},
+        {m.relaxed_result().handle(), 0, lattice_vertices * sizeof(glm::vec4), 0},
+        {m.output_buffer(), t.offset, output_bytes, 0},
+    };
+    VkDeviceSize total = 0;
+    for (Read& r : reads) {
+        r.at = total;
+        total += align_up(r.bytes, 16);
+    }
+    Buffer staging(*m.ctx, total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::readback);
+    m.ctx->submit_and_wait([&](VkCommandBuffer cmd) {
+        detail::barrier_after_everything(cmd);
+        for (const Read& r : reads) {
+            const VkBufferCopy region{r.offset, r.at, r.bytes};
+            vkCmdCopyBuffer(cmd, r.buffer, staging.handle(), 1, &region);
+        }
+        VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+        to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1,
+                             &to_host, 0, nullptr, 0, nullptr);
+    });
+    const char* base = static_cast<const char*>(staging.mapped());
+    auto vec4s_to_vec3s = [&](const Read& r, std::vector<glm::vec3>& dst) {
+        dst.resize(r.bytes / sizeof(glm::vec4));
+        for (std::size_t i = 0; i < dst.size(); ++i) std::memcpy(&dst[i], base + r.at + i * sizeof(glm::vec4), 12);
+    };
+    out.face_values.resize(faces);
+    std::memcpy(out.face_values.data(), base + reads[0].at, reads[0].bytes);
+    out.drive.resize(cells);
+    std::memcpy(out.drive.data(), base + reads[1].at, reads[1].bytes);
+    out.state.resize(cells);
+    std::memcpy(out.state.data(), base + reads[2].at, reads[2].bytes);
+    vec4s_to_vec3s(reads[3], out.lattice_deformed);
+    vec4s_to_vec3s(reads[4], out.lattice_relaxed);
+    out.positions.resize(m.vertex_count);
+    out.normals.resize(t.write_normals ? m.vertex_count : 0);
+    const char* vertices = base + reads[5].at;
+    for (std::size_t v = 0; v < m.vertex_count; ++v) {
+        std::memcpy(&out.positions[v], vertices + v * t.stride + t.position_offset, 12);
+        if (t.write_normals) std::memcpy(&out.normals[v], vertices + v * t.stride + t.normal_offset, 12);
+    }
+}
+
+StepStats VulkanDeformer::stats() const {
+    const auto* words = static_cast<const std::uint32_t*>(impl_->stats.mapped());
+    StepStats s;
+    std::memcpy(&s.max_stretch_before, &words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], sizeof(float));
+    std::memcpy(&s.max_stretch_after, &words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], sizeof(float));
+    s.inverted_tets = words[gpu::SIMFFD_STAT_INVERTED_TETS];
+    return s;
+}
+
+const Binding& VulkanDeformer::binding() const { return impl_->binding; }
+StageTimings VulkanDeformer::timings() const { return impl_->last_timings; }
+std::size_t VulkanDeformer::vertex_chunk_count() const { return impl_->vertex_chunks.size(); }
+std::size_t VulkanDeformer::bin_chunk_count() const { return impl_->bin_chunks.size(); }
+
+}  // namespace simffd::vk

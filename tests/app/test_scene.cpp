@@ -1,0 +1,116 @@
+// Scenes and their JSON: round trips, partial files, errors that name the key.
+#include <cstdlib>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include <simffd/error.hpp>
+
+#include "app_test_util.hpp"
+#include "image.hpp"
+#include "scene.hpp"
+
+namespace {
+
+using namespace simffd;
+using namespace simffd::app;
+using nlohmann::json;
+
+TEST(Scene, BuiltinScenesRoundTripThroughJson) {
+    for (const char* name : {"match", "sheet"}) {
+        Scene s = builtin_scene(name);
+        json j = scene_to_json(s);
+        Scene back = scene_from_json(json::parse(j.dump()));
+        EXPECT_EQ(scene_to_json(back), j) << name;
+    }
+}
+
+TEST(Scene, EveryValueSurvivesARoundTrip) {
+    Scene s = builtin_scene("sheet");
+    s.name = "custom";
+    s.mesh.file = "x.obj";
+    s.deformer.sheet.axis_policy = FoldAxisPolicy::random;
+    s.deformer.sheet.window = FoldWindow::gaussian;
+    s.deformer.sheet.seed = 42;
+    s.deformer.match.anchor = Anchor::middle;
+    s.deformer.object_to_world[3] = glm::vec4(1.0f, 2.0f, 3.0f, 1.0f);
+    s.burn.plume_rise = 2.25f;
+    s.ignition.auto_point = false;
+    s.ignition.ignition.point = {1.0f, 2.0f, 3.0f};
+    s.camera.target_offset = {0.5f, 0.0f, -0.25f};
+    s.run.frames = 10;
+    s.run.backend = "cpu";
+    s.run.export_meshes = true;
+    json j = scene_to_json(s);
+    Scene back = scene_from_json(j);
+    EXPECT_EQ(scene_to_json(back), j);
+    EXPECT_EQ(back.deformer.sheet.axis_policy, FoldAxisPolicy::random);
+    EXPECT_EQ(back.deformer.object_to_world[3].y, 2.0f);
+    EXPECT_EQ(back.ignition.ignition.point.z, 3.0f);
+}
+
+TEST(Scene, PartialFileStartsFromTheBuiltinOfItsModel) {
+    Scene s = scene_from_json(json::parse(R"({"model": "sheet", "run": {"frames": 5}})"));
+    EXPECT_EQ(s.model, Model::sheet);
+    EXPECT_EQ(s.run.frames, 5);
+    EXPECT_EQ(s.deformer.sheet.max_fold, builtin_scene("sheet").deformer.sheet.max_fold);
+}
+
+TEST(Scene, ErrorsNameTheKey) {
+    auto message = [](const char* text) {
+        try {
+            scene_from_json(json::parse(text));
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    EXPECT_NE(message(R"({"burn": {"plume_radiuss": 1}})").find("burn.plume_radiuss"), std::string::npos);
+    EXPECT_NE(message(R"({"run": {"frames": "ten"}})").find("run.frames"), std::string::npos);
+    EXPECT_NE(message(R"({"model": "cube"})").find("model"), std::string::npos);
+    EXPECT_NE(message(R"({"deformer": {"match": {"anchor": "left"}}})").find("deformer.match.anchor"),
+              std::string::npos);
+    EXPECT_NE(message(R"({"run": {"frames": 0}})").find("run.frames"), std::string::npos);
+    EXPECT_NE(message(R"([1, 2])").find("object"), std::string::npos);
+}
+
+TEST(Scene, CliPrintsBuiltinScenesAndRejectsBadScenes) {
+    auto dir = test::temp_dir("scene_cli");
+    std::string cmd = std::string(SIMFFD_CLI_PATH) + " scene sheet > " + (dir / "s.json").string();
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    Scene s = load_scene_file((dir / "s.json").string());
+    EXPECT_EQ(scene_to_json(s), scene_to_json(builtin_scene("sheet")));
+
+    std::ofstream(dir / "bad.json") << "{ not json";
+    EXPECT_EQ(test::cli({"run", (dir / "bad.json").string(), "-q"}), 1);
+    std::ofstream(dir / "typo.json") << R"({"run": {"framez": 3}})";
+    EXPECT_EQ(test::cli({"run", (dir / "typo.json").string(), "-q"}), 1);
+    EXPECT_EQ(test::cli({"run", (dir / "missing.json").string(), "-q"}), 1);
+    EXPECT_NE(test::cli({"run", "match", "--frames", "-3"}), 0);
+    EXPECT_NE(test::cli({"run"}), 0);
+    EXPECT_NE(test::cli({"bogus"}), 0);
+}
+
+TEST(Image, AtomicWriteLeavesNoTemporaryFiles) {
+    auto dir = test::temp_dir("atomic");
+    Image im;
+    im.width = 8, im.height = 4;
+    im.rgba.assign(8 * 4 * 4, 200);
+    write_png((dir / "a.png").string(), im);
+    write_png((dir / "a.png").string(), im);  // replaces
+    int files = 0;
+    for (auto& e : std::filesystem::directory_iterator(dir)) {
+        ++files;
+        EXPECT_EQ(e.path().filename(), "a.png");
+    }
+    EXPECT_EQ(files, 1);
+    EXPECT_THROW(write_png((dir / "no" / "such" / "dir.png").string(), im), Error);
+    Image tiles[3] = {im, im, im};
+    Image sheet = contact_sheet(tiles, 2, 1);
+    EXPECT_EQ(sheet.width, 2 * 8 + 3);
+    EXPECT_EQ(sheet.height, 2 * 4 + 3);
+}
+
+}  // namespace

@@ -1,0 +1,228 @@
+// Stage-by-stage parity of the Vulkan backend with the CPU reference (DESIGN §7) over a
+// multi-step burn, for the match and the sheet, with per-vertex and per-triangle fields.
+//
+// Each step is checked twice: every stage against the CPU function fed the GPU's own input
+// to that stage (isolating the kernel), and end to end against CpuDeformer.
+// Tolerances (why the results are not bit-exact): averaging, drive and accumulation run the
+// same float operations in the same order, so they agree to a few ulps (only fused
+// multiply-adds a driver may form differ); the lattice stages use the driver's sin/cos/sqrt,
+// whose last bits differ from libm's, and the match chain composes up to N rotations; apply
+// interpolates that lattice. Position tolerances are therefore relative to the object size
+// (the lattice's largest extent), normals absolute (unit vectors).
+#include <cstdio>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include <simffd/detail/shared_math.hpp>
+
+#include "gpu_test_support.hpp"
+
+namespace simffd::gpu_test {
+namespace {
+
+struct Scenario {
+    Mesh mesh;
+    DeformerSettings settings;
+    float (*side)(glm::vec3);  // where it is hotter, about −1..1
+    FieldDomain domain = FieldDomain::per_vertex;
+    int steps = 6;
+    float dt = 0.1f;
+};
+
+// The matchstick lies along +x with +z up: a hotter top bends it up (and the burn goes on).
+float match_side(glm::vec3 p) { return p.z / 0.11f; }
+// The sheet: a hotter top (z > 0) in a blob around (2, 1) crumples it.
+float sheet_side(glm::vec3 p) {
+    const float blob = std::exp(-0.15f * ((p.x - 2.0f) * (p.x - 2.0f) + (p.y - 1.0f) * (p.y - 1.0f)));
+    return (p.z > 0.0f ? 1.0f : -1.0f) * blob;
+}
+
+Scenario match_scenario(std::size_t vertices) {
+    Scenario s;
+    s.mesh = make_matchstick(vertices);
+    s.settings.model = Model::match;
+    s.settings.match.cells = 20;
+    s.settings.match.anchor = Anchor::start;
+    s.settings.relax.tau = 0.01f;  // small, so relaxation has springs to act on
+    s.settings.relax.iterations = 8;
+    // An object-to-world transform with rotation, non-uniform scale and translation.
+    glm::mat4 m = glm::translate(glm::mat4(1.0f), glm::vec3(1.0f, -2.0f, 0.5f));
+    m = glm::rotate(m, 0.4f, glm::normalize(glm::vec3(0.2f, 1.0f, 0.3f)));
+    s.settings.object_to_world = glm::scale(m, glm::vec3(1.5f, 1.0f, 0.8f));
+    s.side = match_side;
+    return s;
+}
+
+Scenario sheet_scenario(std::size_t vertices) {
+    Scenario s;
+    s.mesh = make_sheet(vertices);
+    s.settings.model = Model::sheet;
+    s.settings.sheet.cells_x = 12;
+    s.settings.sheet.cells_y = 10;
+    s.settings.sheet.alpha = 2e-3f;
+    s.settings.relax.tau = 0.02f;
+    s.settings.relax.iterations = 8;
+    s.side = sheet_side;
+    return s;
+}
+
+Fields fields_for(const Scenario& s, int step) {
+    const std::vector<glm::vec3> points =
+        s.domain == FieldDomain::per_vertex ? s.mesh.positions : triangle_centroids(s.mesh);
+    return burn_fields(points, s.side, step, 1234u);
+}
+
+// What the CPU reference computes for each stage when fed the GPU's own input to that
+// stage (the previous stage's GPU output): comparing against it isolates each kernel from
+// the differences it inherits.
+StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, const Fields& f,
+                                     const StageData& gpu, const std::vector<glm::vec2>& gpu_previous_state) {
+    const Binding& b = cpu.binding();
+    const MeshView mesh = cpu.rest_mesh();
+    StageData e;
+    average_faces(b.faces, mesh, f.view(s.domain), e.face_values);
+    const bool match = s.settings.model == Model::match;
+    if (match)
+        match_drive(b.lattice, gpu.face_values, s.settings.match, e.drive);
+    else
+        sheet_drive(b.lattice, gpu.face_values, s.settings.sheet, e.drive);
+    const float limit = match ? s.settings.match.max_angle : s.settings.sheet.max_fold;
+    const bool instantaneous = match ? s.settings.match.instantaneous : s.settings.sheet.instantaneous;
+    e.state.resize(gpu.drive.size());
+    for (std::size_t c = 0; c < e.state.size(); ++c)
+        for (int a = 0; a < 2; ++a)
+            e.state[c][a] = shared::simffd_accumulate(gpu_previous_state[c][a], gpu.drive[c][a], s.dt,
+                                                      limit, instantaneous);
+    if (match)
+        match_lattice(b.lattice, gpu.state, s.settings.match.anchor, e.lattice_deformed);
+    else
+        sheet_lattice(b.lattice, gpu.state, s.settings.sheet, e.lattice_deformed);
+    e.lattice_relaxed = gpu.lattice_deformed;
+    relax(b.springs, b.pinned, e.lattice_relaxed, s.settings.relax);
+    e.positions.resize(mesh.vertex_count);
+    e.normals.resize(mesh.vertex_count);
+    VertexOutput out;
+    out.positions = &e.positions[0].x;
+    out.normals = &e.normals[0].x;
+    apply_deformation(b.lattice, gpu.lattice_relaxed, mesh, out, s.settings.object_to_world);
+    return e;
+}
+
+void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
+                const vk::VulkanDeformerOptions& options = {}) {
+    CpuDeformer cpu(s.mesh.view(), s.settings);
+    vk::VulkanDeformer gpu(ctx, s.mesh.view(), s.settings, options);
+    const float size = object_size(cpu.binding());
+    const float world_scale = 1.5f;  // largest scale of object_to_world in these scenarios
+    float stage_error[3] = {0, 0, 0}, end_to_end_error[3] = {0, 0, 0};  // lattice, positions, normals
+    StageData g;
+    std::vector<glm::vec2> previous_state(cpu.binding().lattice.cell_count(), glm::vec2(0.0f));
+    for (int step = 0; step < s.steps; ++step) {
+        SCOPED_TRACE("step " + std::to_string(step));
+        const Fields f = fields_for(s, step);
+        cpu.step(f.view(s.domain), s.dt);
+        gpu.step(f.view(s.domain), s.dt);
+        gpu.read_stages(g);
+
+        // 1. Stage by stage, each kernel against the CPU stage fed the same input.
+        const StageData e = cpu_stages_from_gpu_inputs(cpu, s, f, g, previous_state);
+        previous_state = g.state;
+        float max_area = 0.0f, drive_scale = 1e-3f, state_scale = 1e-3f;
+        for (const glm::vec4& v : e.face_values) max_area = std::max(max_area, v.z);
+        for (std::size_t i = 0; i < e.drive.size(); ++i) {
+            drive_scale = std::max({drive_scale, std::abs(e.drive[i].x), std::abs(e.drive[i].y)});
+            state_scale = std::max({state_scale, std::abs(e.state[i].x), std::abs(e.state[i].y)});
+        }
+        // Face values (T [K], dP/dt [1/s], area, 0), drive, state: the same sums in the same
+        // order, so a few ulps of their magnitude.
+        expect_close("face values", g.face_values, e.face_values, glm::vec4(1e-3f, 1e-8f, 1e-6f * max_area, 0.0f));
+        expect_close("drive", g.drive, e.drive, 1e-5f * drive_scale);
+        expect_close("state", g.state, e.state, 1e-5f * state_scale);
+        // Lattice stages and apply: 1e-5 of the object size (driver sin/cos/sqrt).
+        stage_error[0] = std::max({stage_error[0],
+                                   expect_close("deformed lattice", g.lattice_deformed, e.lattice_deformed, 1e-5f * size),
+                                   expect_close("relaxed lattice", g.lattice_relaxed, e.lattice_relaxed, 1e-5f * size)});
+        stage_error[1] = std::max(stage_error[1], expect_close("positions", g.positions, e.positions,
+                                                               1e-5f * size * world_scale));
+        stage_error[2] = std::max(stage_error[2], expect_close("normals", g.normals, e.normals, 1e-5f));
+        const StepStats gs = gpu.stats();
+        const Binding& b = cpu.binding();
+        EXPECT_NEAR(gs.max_stretch_before, max_stretch(b.springs, g.lattice_deformed), 1e-6f * gs.max_stretch_before);
+        EXPECT_NEAR(gs.max_stretch_after, max_stretch(b.springs, g.lattice_relaxed), 1e-6f * gs.max_stretch_after);
+        EXPECT_EQ(gs.inverted_tets, count_inverted_tets(b.lattice, g.lattice_relaxed));
+
+        // 2. End to end against the CPU deformer. Looser: the relaxation averages over the
+        // springs stretched past (1+τ)·L0, a set that can change when an upstream ulp moves a
+        // spring across the threshold, so its output is not continuous in its input; these
+        // scenarios keep the jumps below the tolerance (heavily over-stretched lattices may
+        // not, whichever backend computes them).
+        const StageData& c = cpu.stages();
+        end_to_end_error[0] = std::max(end_to_end_error[0], expect_close("end-to-end relaxed lattice",
+                                                                         g.lattice_relaxed, c.lattice_relaxed, 5e-5f * size));
+        end_to_end_error[1] = std::max(end_to_end_error[1], expect_close("end-to-end positions", g.positions,
+                                                                         c.positions, 5e-5f * size * world_scale));
+        end_to_end_error[2] = std::max(end_to_end_error[2], expect_close("end-to-end normals", g.normals, c.normals, 5e-4f));
+        if (::testing::Test::HasFailure()) break;
+    }
+    const StepStats cs = cpu.stats();
+    std::printf("object size %.3g; max stage error: lattice %.3g, positions %.3g, normals %.3g; "
+                "end to end: %.3g, %.3g, %.3g; stretch %.4f -> %.4f\n",
+                size, stage_error[0], stage_error[1], stage_error[2], end_to_end_error[0],
+                end_to_end_error[1], end_to_end_error[2], cs.max_stretch_before, cs.max_stretch_after);
+    // The scenario must actually deform and relax, or the comparison proves little.
+    EXPECT_GT(cs.max_stretch_before, 1.0f + s.settings.relax.tau);
+}
+
+class Parity : public GpuTest {};
+
+TEST_F(Parity, MatchStageByStage) { run_parity(ctx_, match_scenario(3000)); }
+
+TEST_F(Parity, MatchPerTriangleFieldsAndMiddleAnchor) {
+    Scenario s = match_scenario(2000);
+    s.domain = FieldDomain::per_triangle;
+    s.settings.match.anchor = Anchor::middle;
+    s.settings.match.max_angle = 0.02f;
+    run_parity(ctx_, s);
+}
+
+TEST_F(Parity, SheetStageByStage) { run_parity(ctx_, sheet_scenario(3000)); }
+
+TEST_F(Parity, SheetRandomAxesGaussianWindow) {
+    Scenario s = sheet_scenario(2000);
+    s.settings.sheet.axis_policy = FoldAxisPolicy::random;
+    s.settings.sheet.seed = 7;
+    s.settings.sheet.window = FoldWindow::gaussian;
+    s.domain = FieldDomain::per_triangle;
+    run_parity(ctx_, s);
+}
+
+// Chunked bindings (tiny binding cap) must give exactly what one binding gives, and match
+// the CPU: a ~50k-vertex mesh split into several apply and averaging dispatches.
+TEST_F(Parity, LargeMeshSplitsBindingsIntoChunks) {
+    Scenario s = match_scenario(50000);
+    s.steps = 2;
+    s.settings.relax.tau = 1e-4f;
+    vk::VulkanDeformerOptions chunked;
+    chunked.max_binding_bytes = 256 * 1024;
+    {
+        vk::VulkanDeformer whole(ctx_, s.mesh.view(), s.settings);
+        vk::VulkanDeformer split(ctx_, s.mesh.view(), s.settings, chunked);
+        EXPECT_EQ(whole.vertex_chunk_count(), 1u);
+        EXPECT_EQ(whole.bin_chunk_count(), 1u);
+        EXPECT_GT(split.vertex_chunk_count(), 3u);
+        EXPECT_GT(split.bin_chunk_count(), 3u);
+        StageData a, b;
+        for (int step = 0; step < s.steps; ++step) {
+            const Fields f = fields_for(s, step);
+            whole.step(f.view(), s.dt);
+            split.step(f.view(), s.dt);
+        }
+        whole.read_stages(a);
+        split.read_stages(b);
+        expect_same_bits(a, b);
+    }
+    run_parity(ctx_, s, chunked);
+}
+
+}  // namespace
+}  // namespace simffd::gpu_test
