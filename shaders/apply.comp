@@ -25,7 +25,7 @@ void store(uint word, vec3 x) {
 }
 
 void main() {
-    uint i = gl_GlobalInvocationID.x;
+    uint i = simffd_invocation_index();
     if (i >= pc.vertex_count) return;
     vec3 p = load_rest(6u * i);
 

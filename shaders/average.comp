@@ -17,7 +17,7 @@ layout(std430, binding = SIMFFD_AVERAGE_PYROLYSIS) readonly buffer Pyrolysis { f
 layout(std430, binding = SIMFFD_AVERAGE_FACE_VALUES) buffer FaceValues { vec4 face_values[]; };
 
 void main() {
-    uint f = gl_GlobalInvocationID.x;
+    uint f = simffd_invocation_index();
     if (f >= pc.face_count) return;
     vec3 sum = pc.first_chunk != 0u ? vec3(0.0) : face_values[f].xyz;
     uint begin = max(face_offsets[f], pc.entry_begin);

@@ -17,7 +17,7 @@ float drive_of(uint face_i, uint face_j) {
 }
 
 void main() {
-    uint c = gl_GlobalInvocationID.x;
+    uint c = simffd_invocation_index();
     if (c >= pc.cell_count) return;
     vec2 d = vec2(0.0);
     if (params.lattice_cells.w == SIMFFD_MODEL_MATCH) {

@@ -22,7 +22,7 @@ mat3 cell_rotation(int k, float sign) {
 }
 
 void main() {
-    uint v = gl_GlobalInvocationID.x;
+    uint v = simffd_invocation_index();
     if (v >= pc.vertex_count) return;
     ivec3 n = params.lattice_cells.xyz;
     int slice = int(v) / ((n.x + 1) * (n.y + 1));

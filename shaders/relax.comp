@@ -15,7 +15,7 @@ layout(std430, binding = SIMFFD_RELAX_IN) readonly buffer In { vec4 x_in[]; };
 layout(std430, binding = SIMFFD_RELAX_OUT) writeonly buffer Out { vec4 x_out[]; };
 
 void main() {
-    uint v = gl_GlobalInvocationID.x;
+    uint v = simffd_invocation_index();
     if (v >= pc.vertex_count) return;
     vec3 x = x_in[v].xyz;
     if (pinned[v] != 0u) {

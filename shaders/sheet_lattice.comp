@@ -13,7 +13,7 @@ layout(std430, binding = SIMFFD_LATTICE_PIVOTS) readonly buffer Centers { vec4 c
 layout(std430, binding = SIMFFD_LATTICE_DEFORMED) writeonly buffer Deformed { vec4 deformed[]; };
 
 void main() {
-    uint v = gl_GlobalInvocationID.x;
+    uint v = simffd_invocation_index();
     if (v >= pc.vertex_count) return;
     ivec3 n = params.lattice_cells.xyz;
     vec3 h = params.lattice_cell_size.xyz;

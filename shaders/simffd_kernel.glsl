@@ -13,6 +13,14 @@ layout(std140, binding = SIMFFD_BINDING_PARAMS) uniform ParamsBlock {
     GpuParams params;
 };
 
+// This invocation's linear index. Large dispatches are split over gl_NumWorkGroups.y rows
+// by the host (maxComputeWorkGroupCount[0] may be as low as 65535), so every kernel indexes
+// its work through this and ignores indices past its count.
+uint simffd_invocation_index() {
+    return (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * gl_WorkGroupSize.x +
+           gl_LocalInvocationID.x;
+}
+
 // Linear lattice vertex index of grid vertex (i, j, k): i + (n_x+1)·(j + (n_y+1)·k).
 uint simffd_lattice_vertex(ivec3 v) {
     ivec3 n = params.lattice_cells.xyz;

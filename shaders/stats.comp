@@ -21,7 +21,7 @@ void record_stretch(int slot, float ratio) {
 }
 
 void main() {
-    uint i = gl_GlobalInvocationID.x;
+    uint i = simffd_invocation_index();
     if (i < pc.edge_count) {
         uvec2 e = edges[i];
         float l0 = edge_rest_lengths[i];

@@ -1,6 +1,9 @@
 #include "mesh_io.hpp"
 
+#include <cctype>
 #include <cmath>
+#include <cstring>
+#include <fstream>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -14,12 +17,66 @@
 
 namespace simffd::app {
 
+namespace {
+
+std::string lower_extension(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    for (char& c : ext) c = char(std::tolower((unsigned char)c));
+    return ext;
+}
+
+// Some loaders reserve memory from counts in the file header before reading any data, so
+// a corrupt header (assimp's own invalid/OutOfMemory.off) makes them allocate gigabytes and
+// the kernel kill the process. Every element takes at least a byte of the file: a header
+// promising more elements than the file has bytes is rejected up front.
+void check_header_counts(const std::string& path, std::uintmax_t file_size) {
+    const std::string ext = lower_extension(path);
+    std::ifstream in(path, std::ios::binary);
+    auto too_many = [&](unsigned long long count, const char* what) {
+        if (count > file_size)
+            throw Error("mesh file '" + path + "' is malformed: its header promises " +
+                        std::to_string(count) + " " + what + " in " + std::to_string(file_size) +
+                        " bytes");
+    };
+    if (ext == ".off") {
+        std::string magic;
+        in >> magic;
+        if (magic.find("OFF") == std::string::npos) return;
+        unsigned long long nv = 0, nf = 0;
+        if (in >> nv >> nf) {
+            too_many(nv, "vertices");
+            too_many(nf, "faces");
+        }
+    } else if (ext == ".ply") {
+        std::string line;
+        while (std::getline(in, line) && line.rfind("end_header", 0) != 0) {
+            std::istringstream words(line);
+            std::string keyword, name;
+            unsigned long long count = 0;
+            if (words >> keyword >> name >> count && keyword == "element") too_many(count, "elements");
+        }
+    } else if (ext == ".stl") {
+        char header[84] = {};
+        in.read(header, 84);
+        if (in.gcount() == 84 && std::string(header, 5) != "solid") {
+            std::uint32_t n;
+            std::memcpy(&n, header + 80, 4);
+            if (84ull + 50ull * n > file_size)
+                throw Error("mesh file '" + path + "' is malformed: binary STL promises " +
+                            std::to_string(n) + " triangles in " + std::to_string(file_size) + " bytes");
+        }
+    }
+}
+
+}  // namespace
+
 Mesh load_mesh(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec))
         throw Error("mesh file '" + path + "' does not exist or is not a file");
-    if (std::filesystem::file_size(path, ec) == 0)
-        throw Error("mesh file '" + path + "' is empty");
+    const std::uintmax_t file_size = std::filesystem::file_size(path, ec);
+    if (ec || file_size == 0) throw Error("mesh file '" + path + "' is empty");
+    check_header_counts(path, file_size);
 
     Assimp::Importer importer;
     // Drop points and lines; keep triangles only.

@@ -327,8 +327,10 @@ Renderer::Renderer(std::shared_ptr<simffd::vk::Context> context, int width, int 
     m.vertex_count = vertex_count;
     m.index_count = std::uint32_t(indices.size());
 
+    // STORAGE for the deformer's apply stage, TRANSFER_SRC for VulkanDeformer::read_stages.
     m.vertices = m.make_buffer(VkDeviceSize(vertex_count) * 24,
-                               VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+                               VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                   VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
     m.colors = m.make_buffer(VkDeviceSize(vertex_count) * sizeof(VertexColor),
                              VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
     m.indices = m.make_buffer(VkDeviceSize(indices.size()) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT);

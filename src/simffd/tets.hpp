@@ -56,6 +56,13 @@ void apply_deformation(const Lattice& lattice, std::span<const glm::vec3> deform
                        const MeshView& mesh, const VertexOutput& out,
                        const glm::mat4& object_to_world = glm::mat4(1.0f), int threads = 0);
 
+// The apply kernel in use: "avx2" (8 vertices at a time, chosen at run time where the CPU
+// has AVX2) or "scalar". Both produce the same bits for every input. The environment
+// variable SIMFFD_APPLY_SIMD=0 forces the scalar kernel; so does set_apply_simd(false)
+// (for tests and benchmarks), which returns the previous setting.
+const char* apply_kernel_name();
+bool set_apply_simd(bool enabled);
+
 // The alternative measured in bench/: per-vertex locations precomputed once ("binding").
 struct VertexBinding {
     std::vector<glm::uvec4> vertices;

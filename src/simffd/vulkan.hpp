@@ -47,6 +47,13 @@ struct ContextOptions {
     // device name or a decimal index into vkEnumeratePhysicalDevices' list; the environment
     // variable SIMFFD_DEVICE, when set, overrides this field.
     std::string device_filter;
+    // For a renderer sharing the headless device: device extensions to enable (creation
+    // fails with an Error naming a missing one) and a feature chain (e.g. a
+    // VkPhysicalDeviceFeatures2 with Vulkan 1.2/1.3 feature structs) passed to vkCreateDevice
+    // as its pNext; it must outlive create_headless. The instance asks for the highest API
+    // version the loader offers, up to 1.3.
+    std::vector<std::string> device_extensions;
+    const void* device_features_chain = nullptr;
     // Called for every validation warning/error (loader info chatter is filtered out), on
     // the thread that made the offending call. Also called for messages reported while the
     // Context is destroyed (leaked objects), so a test can count them after teardown.

@@ -10,8 +10,15 @@ add_dependencies(simffd_app_test_util simffd_cli)
 
 add_executable(simffd_app_tests test_burn.cpp test_scene.cpp test_mesh_io.cpp)
 target_link_libraries(simffd_app_tests PRIVATE simffd_app_test_util GTest::gtest_main)
-gtest_discover_tests(simffd_app_tests PROPERTIES LABELS "app" DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(simffd_app_tests DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS app SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 add_executable(simffd_app_gpu_tests test_app_gpu.cpp)
 target_link_libraries(simffd_app_gpu_tests PRIVATE simffd_app_test_util GTest::gtest_main)
-gtest_discover_tests(simffd_app_gpu_tests PROPERTIES LABELS "app;gpu" DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(simffd_app_gpu_tests DISCOVERY_TIMEOUT 60 TEST_LIST simffd_app_gpu_test_list
+    PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+# gtest_discover_tests cannot pass a list-valued property (CMake 3.25 splits "app;gpu"), so
+# the two labels are set by a script that ctest runs after the discovered tests are added.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/app_gpu_labels.cmake
+     "set_tests_properties(\${simffd_app_gpu_test_list} PROPERTIES LABELS \"app;gpu\")\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/app_gpu_labels.cmake)

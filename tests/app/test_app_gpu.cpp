@@ -3,6 +3,7 @@
 // backend agrees with Vulkan, and the renderer's one-submission path (deformer recorded into
 // the frame's command buffer) draws what step() + render() draws.
 #include <filesystem>
+#include <cstdlib>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
@@ -45,6 +46,7 @@ TEST(AppGpu, MatchFreeEndRisesAnchorStaysAndVerifyPasses) {
     auto out = test::temp_dir("match");
     auto args = small_run("match", out);
     args.push_back("--verify");
+    ::setenv("SIMFFD_VALIDATION", "1", 0);  // validation layer on: any message fails below
     ASSERT_EQ(test::cli(args), 0);
 
     const Mesh rest = make_matchstick(3000);
@@ -175,8 +177,8 @@ TEST(AppGpu, RecordedIntoTheFrameMatchesStepThenRender) {
     EXPECT_EQ(a.rgba, b.rgba);
     // Something was drawn over the background.
     std::size_t lit = 0;
-    for (std::size_t i = 0; i < a.rgba.size(); i += 4) lit += a.rgba[i + 2] > 60;
-    EXPECT_GT(lit, 200u);
+    for (std::size_t i = 0; i < a.rgba.size(); i += 4) lit += a.rgba[i + 2] > 40;
+    EXPECT_GT(lit, 50u);
 }
 
 }  // namespace

@@ -47,6 +47,14 @@ TEST_F(ContextTest, FilterByIndexAndNamePicksThatDevice) {
     options.on_validation_message = [log](const std::string& m) { log->add(m); };
     options.device_filter = ctx_->device_name().substr(0, 4);
     EXPECT_EQ(vk::Context::create_headless(options)->device_name(), ctx_->device_name());
+    // An index picks that entry of vkEnumeratePhysicalDevices' list.
+    std::uint32_t count = 1;
+    VkPhysicalDevice first = VK_NULL_HANDLE;
+    vkEnumeratePhysicalDevices(ctx_->instance(), &count, &first);
+    VkPhysicalDeviceProperties props;
+    vkGetPhysicalDeviceProperties(first, &props);
+    options.device_filter = "0";
+    EXPECT_EQ(vk::Context::create_headless(options)->device_name(), std::string(props.deviceName));
 }
 
 // The checks the other tests rely on are live: a core-validation error and a
@@ -88,6 +96,18 @@ TEST_F(ContextTest, ValidationAndSyncValidationReportMessages) {
     EXPECT_TRUE(hazard);
     vkDestroyBuffer(ctx->device(), buffer, nullptr);
     vkFreeMemory(ctx->device(), memory, nullptr);
+}
+
+TEST_F(ContextTest, MissingDeviceExtensionIsNamed) {
+    vk::ContextOptions options;
+    options.validation = true;
+    options.device_extensions = {"VK_SIMFFD_not_an_extension"};
+    try {
+        vk::Context::create_headless(options);
+        FAIL() << "expected an Error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("VK_SIMFFD_not_an_extension"), std::string::npos) << e.what();
+    }
 }
 
 TEST_F(ContextTest, WrapRejectsNullHandles) {

@@ -226,3 +226,37 @@ TEST_F(Parity, LargeMeshSplitsBindingsIntoChunks) {
 
 }  // namespace
 }  // namespace simffd::gpu_test
+
+namespace simffd::gpu_test {
+namespace {
+
+// The size claim of vulkan.hpp: more than 2^24 vertices with the device's own binding limit
+// (on lavapipe, 128 MiB: several chunks). Minutes and gigabytes, so not part of the suite:
+// run with --gtest_also_run_disabled_tests --gtest_filter=Scale.*
+class Scale : public GpuTest {};
+TEST_F(Scale, DISABLED_SeventeenMillionVertices) {
+    Scenario s = match_scenario(17'000'000);
+    ASSERT_GT(s.mesh.positions.size(), std::size_t(1) << 24);
+    vk::VulkanDeformer gpu(ctx_, s.mesh.view(), s.settings);
+    std::printf("%zu vertices, %zu triangles: %zu apply chunks, %zu averaging chunks\n",
+                s.mesh.positions.size(), s.mesh.indices.size() / 3, gpu.vertex_chunk_count(),
+                gpu.bin_chunk_count());
+    for (int step = 0; step < 2; ++step) gpu.step(fields_for(s, step).view(), s.dt);
+    std::printf("timings: total %.1f ms (apply %.1f ms)\n", gpu.timings().total_ms, gpu.timings().apply_ms);
+    StageData g;
+    gpu.read_stages(g);
+    // Every 997th vertex against the CPU apply of the GPU's relaxed lattice.
+    const Binding& b = gpu.binding();
+    const glm::mat4& m = s.settings.object_to_world;
+    std::vector<glm::vec3> got, want;
+    for (std::size_t v = 0; v < s.mesh.positions.size(); v += 997) {
+        got.push_back(g.positions[v]);
+        want.push_back(glm::vec3(m * glm::vec4(deform_point(b.lattice, g.lattice_relaxed, s.mesh.positions[v]), 1.0f)));
+    }
+    got.push_back(g.positions.back());
+    want.push_back(glm::vec3(m * glm::vec4(deform_point(b.lattice, g.lattice_relaxed, s.mesh.positions.back()), 1.0f)));
+    expect_close("sampled positions", got, want, 2e-5f * object_size(b) * 1.5f);
+}
+
+}  // namespace
+}  // namespace simffd::gpu_test

@@ -161,9 +161,18 @@ TEST_F(VulkanDeformerTest, RejectsBadInputAndStaysUsable) {
     EXPECT_THROW(gpu.step(f.view(), 0.0f), Error);
     EXPECT_THROW(gpu.step(f.view(), std::numeric_limits<float>::quiet_NaN()), Error);
 
+    // Binding caps too small for a chunk, or for the field arrays (found after pipelines
+    // and descriptor pools exist: nothing may leak, which teardown validation would report).
     vk::VulkanDeformerOptions tiny;
     tiny.max_binding_bytes = 1024;
-    EXPECT_THROW(vk::VulkanDeformer(ctx_, mesh.view(), match_settings(), tiny), Error);
+    EXPECT_NE(message_of([&] { vk::VulkanDeformer(ctx_, mesh.view(), match_settings(), tiny); })
+                  .find("max_binding_bytes"),
+              std::string::npos);
+    const Mesh bigger = make_matchstick(4000);
+    tiny.max_binding_bytes = 8192;
+    EXPECT_NE(message_of([&] { vk::VulkanDeformer(ctx_, bigger.view(), match_settings(), tiny); })
+                  .find("field array"),
+              std::string::npos);
 
     // Still works after all that.
     EXPECT_NO_THROW(gpu.step(f.view(), 0.1f));

@@ -223,6 +223,9 @@ Context::Impl::~Impl() {
 void Context::Impl::finish_setup() {
     vkGetPhysicalDeviceProperties(physical_device, &properties);
     vkGetPhysicalDeviceMemoryProperties(physical_device, &memory_properties);
+    if (properties.apiVersion < VK_API_VERSION_1_1)  // the kernels are SPIR-V 1.3
+        throw Error(std::string("simffd::vk: ") + properties.deviceName +
+                    " supports only Vulkan 1.0; simffd needs 1.1");
     std::uint32_t count = 0;
     vkGetPhysicalDeviceQueueFamilyProperties(physical_device, &count, nullptr);
     std::vector<VkQueueFamilyProperties> families(count);
@@ -277,10 +280,15 @@ std::shared_ptr<Context> Context::create_headless(const ContextOptions& options)
     const bool portability = has_instance_extension(nullptr, "VK_KHR_portability_enumeration");
     if (portability) extensions.push_back("VK_KHR_portability_enumeration");
 
+    // simffd needs 1.1; a renderer on the same device may use more.
+    std::uint32_t loader_version = VK_API_VERSION_1_0;
+    vkEnumerateInstanceVersion(&loader_version);
     VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
     app.pApplicationName = "simffd";
     app.pEngineName = "simffd";
-    app.apiVersion = VK_API_VERSION_1_1;
+    app.apiVersion = std::min<std::uint32_t>(loader_version, VK_API_VERSION_1_3);
+    if (app.apiVersion < VK_API_VERSION_1_1)
+        throw NoDeviceError("simffd::vk: the Vulkan loader offers only Vulkan 1.0; 1.1 is needed");
 
     // Chain: instance info → messenger (catches create/destroy-instance messages) →
     // validation features.
@@ -324,9 +332,19 @@ std::shared_ptr<Context> Context::create_headless(const ContextOptions& options)
     queue_info.queueCount = 1;
     queue_info.pQueuePriorities = &priority;
     std::vector<const char*> device_extensions;
-    if (has_device_extension(chosen.device, "VK_KHR_portability_subset"))
-        device_extensions.push_back("VK_KHR_portability_subset");  // required where offered
+    for (const std::string& name : options.device_extensions) {
+        if (!has_device_extension(chosen.device, name.c_str()))
+            throw Error("simffd::vk: device extension " + name + " is not supported by " +
+                        chosen.properties.deviceName);
+        device_extensions.push_back(name.c_str());
+    }
+    const char* const portability_subset = "VK_KHR_portability_subset";  // required where offered
+    if (has_device_extension(chosen.device, portability_subset) &&
+        std::none_of(device_extensions.begin(), device_extensions.end(),
+                     [&](const char* e) { return std::strcmp(e, portability_subset) == 0; }))
+        device_extensions.push_back(portability_subset);
     VkDeviceCreateInfo device_info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+    device_info.pNext = options.device_features_chain;
     device_info.queueCreateInfoCount = 1;
     device_info.pQueueCreateInfos = &queue_info;
     device_info.enabledExtensionCount = std::uint32_t(device_extensions.size());

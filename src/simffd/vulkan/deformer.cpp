@@ -34,6 +34,7 @@ namespace simffd::vk {
 
 using detail::Buffer;
 using detail::BufferRange;
+using detail::DescriptorPool;
 using detail::Kernel;
 using detail::MemoryUse;
 
@@ -78,7 +79,7 @@ glm::vec4 v4(glm::vec3 v) { return glm::vec4(v, 0.0f); }
 
 // A descriptor pool sized for `sets` sets of kernels with up to `storage_per_set` storage
 // buffers each (and one uniform buffer).
-VkDescriptorPool create_pool(VkDevice device, std::uint32_t sets, std::uint32_t storage_per_set) {
+DescriptorPool create_pool(VkDevice device, std::uint32_t sets, std::uint32_t storage_per_set) {
     const std::array<VkDescriptorPoolSize, 2> sizes{{
         {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, sets},
         {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, sets * storage_per_set},
@@ -89,13 +90,13 @@ VkDescriptorPool create_pool(VkDevice device, std::uint32_t sets, std::uint32_t 
     info.pPoolSizes = sizes.data();
     VkDescriptorPool pool = VK_NULL_HANDLE;
     detail::check(vkCreateDescriptorPool(device, &info, nullptr, &pool), "vkCreateDescriptorPool");
-    return pool;
+    return DescriptorPool(device, pool);
 }
 
-VkDescriptorSet allocate_set(VkDevice device, VkDescriptorPool pool, const Kernel& kernel) {
+VkDescriptorSet allocate_set(VkDevice device, const DescriptorPool& pool, const Kernel& kernel) {
     VkDescriptorSetLayout layout = kernel.set_layout();
     VkDescriptorSetAllocateInfo info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-    info.descriptorPool = pool;
+    info.descriptorPool = pool.get();
     info.descriptorSetCount = 1;
     info.pSetLayouts = &layout;
     VkDescriptorSet set = VK_NULL_HANDLE;
@@ -195,7 +196,7 @@ struct VulkanDeformer::Impl {
     VkDeviceSize pyrolysis_offset = 0;  // of the pyrolysis array within field_staging/fields
     Buffer stats;                       // host-visible: read by stats()
     Buffer internal_output;
-    VkQueryPool timestamps = VK_NULL_HANDLE;
+    detail::QueryPool timestamps;
 
     std::vector<Chunk> bin_chunks, vertex_chunks;
 
@@ -206,9 +207,9 @@ struct VulkanDeformer::Impl {
     FieldDomain domain = FieldDomain::per_vertex;  // of the fields in use
     DeviceFields device_fields;
 
-    VkDescriptorPool static_pool = VK_NULL_HANDLE;  // drive, lattice, relax, stats
-    VkDescriptorPool average_pool = VK_NULL_HANDLE; // rebuilt with the field source
-    VkDescriptorPool apply_pool = VK_NULL_HANDLE;   // rebuilt with the output target
+    DescriptorPool static_pool;   // drive, lattice, relax, stats
+    DescriptorPool average_pool;  // rebuilt with the field source
+    DescriptorPool apply_pool;    // rebuilt with the output target
     VkDescriptorSet drive_set = VK_NULL_HANDLE, lattice_set = VK_NULL_HANDLE,
                     stats_set = VK_NULL_HANDLE;
     std::array<VkDescriptorSet, 3> relax_sets{};  // deformed→r0, r0→r1, r1→r0
@@ -225,6 +226,9 @@ struct VulkanDeformer::Impl {
 
     const Buffer& relaxed_result() const { return relaxed[(settings.relax.iterations - 1) % 2]; }
     MeshView counts_view() const;  // a view with only the counts, for validate_fields
+    std::size_t field_count() const {  // values per field array in the current domain
+        return domain == FieldDomain::per_triangle ? triangle_count : vertex_count;
+    }
     void check_binding_size(VkDeviceSize bytes, const char* what) const;
 
     void create_kernels(std::uint32_t workgroup_size);
@@ -232,8 +236,13 @@ struct VulkanDeformer::Impl {
     void build_static_sets();
     void build_average_sets();
     void build_apply_sets(const VertexBufferTarget& t);
-    VkBuffer output_buffer() const {
-        return target.buffer ? target.buffer : internal_output.handle();
+    // The caller's target, or the internal buffer's layout: tightly packed position, normal.
+    VertexBufferTarget effective_target(const VertexBufferTarget& t) const {
+        if (t.buffer) return t;
+        VertexBufferTarget internal;
+        internal.buffer = internal_output.handle();
+        internal.size = internal_output.size();
+        return internal;
     }
 
     void record_average(VkCommandBuffer cmd) const;
@@ -283,7 +292,7 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
 
     // Whole-bound buffers must each fit one binding (the field arrays are checked when
     // bound, for their domain); the chunked ones are split below.
-    const std::size_t field_count = std::max(vertex_count, triangle_count);
+    const std::size_t largest_field = std::max(vertex_count, triangle_count);
     check_binding_size(binding.springs.neighbours.size() * sizeof(std::uint32_t), "the spring adjacency");
     check_binding_size(binding.springs.edges.size() * sizeof(glm::uvec2), "the spring list");
     check_binding_size(std::max(lattice_vertices * sizeof(glm::vec4), faces * sizeof(glm::vec4)),
@@ -337,7 +346,7 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     lattice_deformed = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
     relaxed[0] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
     relaxed[1] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
-    pyrolysis_offset = align_up(field_count * sizeof(float), kChunkGranule);
+    pyrolysis_offset = align_up(largest_field * sizeof(float), kChunkGranule);
     field_staging = Buffer(c, 2 * pyrolysis_offset, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
     fields = Buffer(c, 2 * pyrolysis_offset, kStorage, MemoryUse::device);
     stats = Buffer(c, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::readback);
@@ -364,7 +373,9 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
         VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
         info.queryType = VK_QUERY_TYPE_TIMESTAMP;
         info.queryCount = kTimestampCount;
-        detail::check(vkCreateQueryPool(device, &info, nullptr, &timestamps), "vkCreateQueryPool");
+        VkQueryPool pool = VK_NULL_HANDLE;
+        detail::check(vkCreateQueryPool(device, &info, nullptr, &pool), "vkCreateQueryPool");
+        timestamps = detail::QueryPool(device, pool);
     }
     build_static_sets();
     build_average_sets();
@@ -372,17 +383,15 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
 }
 
 VulkanDeformer::Impl::~Impl() {
-    // Nothing of ours may be in flight when it is destroyed.
-    if (device) vkDeviceWaitIdle(device);
-    if (timestamps) vkDestroyQueryPool(device, timestamps, nullptr);
-    for (VkDescriptorPool pool : {static_pool, average_pool, apply_pool})
-        if (pool) vkDestroyDescriptorPool(device, pool, nullptr);
+    // Nothing of ours may still be in flight, in simffd's submissions or the caller's (whose
+    // queue we do not know), when the members are destroyed.
+    vkDeviceWaitIdle(device);
 }
 
 void VulkanDeformer::Impl::create_kernels(std::uint32_t wg) {
     using namespace gpu;
     auto make = [&](std::span<const std::uint32_t> spirv, std::uint32_t storage, std::uint32_t push,
-                    const char* name) { return std::make_unique<Kernel>(device, spirv, storage, push, wg, name); };
+                    const char* name) { return std::make_unique<Kernel>(*ctx, spirv, storage, push, wg, name); };
     average_kernel = make(simffd_spv_average, SIMFFD_AVERAGE_FACE_VALUES, sizeof(AveragePush), "average");
     drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
     lattice_kernel = binding.model == Model::match
@@ -446,8 +455,7 @@ void VulkanDeformer::Impl::build_static_sets() {
 
 void VulkanDeformer::Impl::build_average_sets() {
     const bool per_triangle = domain == FieldDomain::per_triangle;
-    const std::size_t count = per_triangle ? triangle_count : vertex_count;
-    const VkDeviceSize field_bytes = count * sizeof(float);
+    const VkDeviceSize field_bytes = field_count() * sizeof(float);
 
     // Where each field array is bound: simffd's own buffer, or the caller's aligned down.
     struct FieldBinding {
@@ -468,10 +476,10 @@ void VulkanDeformer::Impl::build_average_sets() {
                                        ? bind_field(fields.handle(), pyrolysis_offset)
                                        : bind_field(device_fields.pyrolysis_rate, device_fields.pyrolysis_rate_offset);
 
-    VkDescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()), 6);
+    DescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()), 6);
     std::vector<VkDescriptorSet> sets;
     std::vector<gpu::AveragePush> pushes;
-    try {
+    {
         for (std::size_t c = 0; c < bin_chunks.size(); ++c) {
             const Chunk& chunk = bin_chunks[c];
             VkDescriptorSet set = allocate_set(device, pool, *average_kernel);
@@ -496,23 +504,14 @@ void VulkanDeformer::Impl::build_average_sets() {
             sets.push_back(set);
             pushes.push_back(push);
         }
-    } catch (...) {
-        vkDestroyDescriptorPool(device, pool, nullptr);
-        throw;
     }
-    if (average_pool) vkDestroyDescriptorPool(device, average_pool, nullptr);
-    average_pool = pool;
+    average_pool = std::move(pool);
     average_sets = std::move(sets);
     average_pushes = std::move(pushes);
 }
 
 void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested) {
-    // The internal buffer is the default target: tightly packed position, normal.
-    VertexBufferTarget t = requested;
-    if (!t.buffer) {
-        t = VertexBufferTarget{};
-        t.size = vertex_count * 24;
-    }
+    const VertexBufferTarget t = effective_target(requested);
     const VkDeviceSize extent = std::max<VkDeviceSize>(t.position_offset + 12,
                                                        t.write_normals ? t.normal_offset + 12 : 0);
     // Vertices per chunk: the rest vertices and the chunk's output range each fit a binding
@@ -527,12 +526,11 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
                     " is too large for chunks of " + std::to_string(kChunkGranule) +
                     " vertices within the " + std::to_string(max_binding) + "-byte binding limit");
     const std::vector<Chunk> chunks = split(vertex_count, per_chunk);
-    const VkBuffer out = t.buffer ? t.buffer : internal_output.handle();
 
-    VkDescriptorPool pool = create_pool(device, std::uint32_t(chunks.size()), 4);
+    DescriptorPool pool = create_pool(device, std::uint32_t(chunks.size()), 4);
     std::vector<VkDescriptorSet> sets;
     std::vector<gpu::ApplyPush> pushes;
-    try {
+    {
         for (const Chunk& chunk : chunks) {
             const VkDeviceSize begin = t.offset + VkDeviceSize(chunk.first) * t.stride;
             const VkDeviceSize start = align_down(begin, offset_alignment);
@@ -541,7 +539,7 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
             const BufferRange bindings[] = {
                 whole(rest_lattice), whole(relaxed_result()),
                 {rest_vertices.handle(), chunk.first * kRestVertexBytes, chunk.count * kRestVertexBytes},
-                {out, start, range}};
+                {t.buffer, start, range}};
             detail::write_set(device, set, whole(params), bindings);
             gpu::ApplyPush push{};
             push.vertex_count = chunk.count;
@@ -553,12 +551,8 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
             sets.push_back(set);
             pushes.push_back(push);
         }
-    } catch (...) {
-        vkDestroyDescriptorPool(device, pool, nullptr);
-        throw;
     }
-    if (apply_pool) vkDestroyDescriptorPool(device, apply_pool, nullptr);
-    apply_pool = pool;
+    apply_pool = std::move(pool);
     apply_sets = std::move(sets);
     apply_pushes = std::move(pushes);
     vertex_chunks = chunks;
@@ -583,9 +577,9 @@ void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
 }
 
 void VulkanDeformer::Impl::read_timings() {
-    if (!timestamps) return;
+    if (!timestamps.get()) return;
     std::array<std::uint64_t, kTimestampCount> ticks{};
-    detail::check(vkGetQueryPoolResults(device, timestamps, 0, kTimestampCount, sizeof ticks, ticks.data(),
+    detail::check(vkGetQueryPoolResults(device, timestamps.get(), 0, kTimestampCount, sizeof ticks, ticks.data(),
                                         sizeof(std::uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
                   "vkGetQueryPoolResults");
     const std::uint32_t bits = ctx->timestamp_valid_bits();
@@ -690,14 +684,16 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     const std::uint32_t lattice_vertices = std::uint32_t(l.vertex_count());
     const std::uint32_t cells = std::uint32_t(l.cell_count());
     auto timestamp = [&](std::uint32_t query) {
-        if (m.timestamps) vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, m.timestamps, query);
+        if (m.timestamps.get())
+            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, m.timestamps.get(), query);
     };
 
     detail::barrier_after_everything(cmd);
-    if (m.timestamps) vkCmdResetQueryPool(cmd, m.timestamps, 0, kTimestampCount);
+    if (m.timestamps.get()) vkCmdResetQueryPool(cmd, m.timestamps.get(), 0, kTimestampCount);
     if (m.fields_on_host) {
-        VkBufferCopy region{0, 0, m.fields.size()};
-        vkCmdCopyBuffer(cmd, m.field_staging.handle(), m.fields.handle(), 1, &region);
+        const VkDeviceSize bytes = m.field_count() * sizeof(float);
+        const VkBufferCopy regions[2] = {{0, 0, bytes}, {m.pyrolysis_offset, m.pyrolysis_offset, bytes}};
+        vkCmdCopyBuffer(cmd, m.field_staging.handle(), m.fields.handle(), 2, regions);
     }
     vkCmdFillBuffer(cmd, m.stats.handle(), 0, VK_WHOLE_SIZE, 0);  // max stretch 0, no inverted tets
     detail::barrier_transfer_to_compute(cmd);
@@ -768,11 +764,7 @@ void VulkanDeformer::read_stages(StageData& out) {
     const std::size_t faces = m.binding.faces.face_count();
     const std::size_t cells = m.binding.lattice.cell_count();
     const std::size_t lattice_vertices = m.binding.lattice.vertex_count();
-    const VertexBufferTarget t = m.target.buffer ? m.target : [&] {
-        VertexBufferTarget internal;
-        internal.size = m.vertex_count * 24;
-        return internal;
-    }();
+    const VertexBufferTarget t = m.effective_target(m.target);
     const VkDeviceSize output_bytes = VkDeviceSize(m.vertex_count - 1) * t.stride +
                                       std::max<VkDeviceSize>(t.position_offset + 12,
                                                              t.write_normals ? t.normal_offset + 12 : 0);
@@ -786,7 +778,7 @@ void VulkanDeformer::read_stages(StageData& out) {
         {m.state.handle(), 0, cells * sizeof(glm::vec2), 0},
         {m.lattice_deformed.handle(), 0, lattice_vertices * sizeof(glm::vec4), 0},
         {m.relaxed_result().handle(), 0, lattice_vertices * sizeof(glm::vec4), 0},
-        {m.output_buffer(), t.offset, output_bytes, 0},
+        {t.buffer, t.offset, output_bytes, 0},
     };
     VkDeviceSize total = 0;
     for (Read& r : reads) {

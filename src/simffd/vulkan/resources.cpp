@@ -77,10 +77,13 @@ void Buffer::release() {
     mapped_ = nullptr;
 }
 
-Kernel::Kernel(VkDevice device, std::span<const std::uint32_t> spirv, std::uint32_t storage_buffers,
-               std::uint32_t push_size, std::uint32_t workgroup_size, const char* name)
-    : device_(device), storage_buffers_(storage_buffers), push_size_(push_size),
-      workgroup_size_(workgroup_size) {
+Kernel::Kernel(const Context& context, std::span<const std::uint32_t> spirv,
+               std::uint32_t storage_buffers, std::uint32_t push_size, std::uint32_t workgroup_size,
+               const char* name)
+    : device_(context.device()), storage_buffers_(storage_buffers), push_size_(push_size),
+      workgroup_size_(workgroup_size),
+      max_groups_x_(context.properties().limits.maxComputeWorkGroupCount[0]) {
+    const VkDevice device = device_;
     const std::string what = std::string(" (kernel ") + name + ")";
     VkShaderModule module = VK_NULL_HANDLE;
     try {
@@ -146,10 +149,15 @@ void Kernel::destroy() {
 void Kernel::dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push,
                       std::uint32_t invocations) const {
     if (invocations == 0) return;
+    // Rows of at most max_groups_x workgroups; the kernels rebuild the linear index
+    // (simffd_invocation_index) and skip the tail of the last row.
+    const std::uint32_t groups = (invocations + workgroup_size_ - 1) / workgroup_size_;
+    const std::uint32_t rows = (groups + max_groups_x_ - 1) / max_groups_x_;
+    const std::uint32_t per_row = (groups + rows - 1) / rows;
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_layout_, 0, 1, &set, 0, nullptr);
     vkCmdPushConstants(cmd, pipeline_layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_size_, push);
-    vkCmdDispatch(cmd, (invocations + workgroup_size_ - 1) / workgroup_size_, 1, 1);
+    vkCmdDispatch(cmd, per_row, rows, 1);
 }
 
 void write_set(VkDevice device, VkDescriptorSet set, BufferRange params,

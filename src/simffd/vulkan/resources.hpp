@@ -46,27 +46,61 @@ private:
 // push constants are `push_size` bytes; the workgroup size is specialization constant 0.
 class Kernel {
 public:
-    Kernel(VkDevice device, std::span<const std::uint32_t> spirv, std::uint32_t storage_buffers,
-           std::uint32_t push_size, std::uint32_t workgroup_size, const char* name);
+    Kernel(const Context& context, std::span<const std::uint32_t> spirv,
+           std::uint32_t storage_buffers, std::uint32_t push_size, std::uint32_t workgroup_size,
+           const char* name);
     ~Kernel();
     Kernel(const Kernel&) = delete;
     Kernel& operator=(const Kernel&) = delete;
 
     VkDescriptorSetLayout set_layout() const { return set_layout_; }
     std::uint32_t storage_buffers() const { return storage_buffers_; }
-    // Binds the pipeline and set, pushes `push` and dispatches ceil(invocations / size)
-    // workgroups (nothing for zero invocations).
+    // Binds the pipeline and set, pushes `push` and dispatches at least `invocations`
+    // invocations (nothing for zero), in rows of workgroups when one row would exceed
+    // maxComputeWorkGroupCount[0].
     void dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push,
                   std::uint32_t invocations) const;
 
 private:
     void destroy();
     VkDevice device_;
-    std::uint32_t storage_buffers_, push_size_, workgroup_size_;
+    std::uint32_t storage_buffers_, push_size_, workgroup_size_, max_groups_x_;
     VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
     VkPipelineLayout pipeline_layout_ = VK_NULL_HANDLE;
     VkPipeline pipeline_ = VK_NULL_HANDLE;
 };
+
+// A device-level handle destroyed with its owner (descriptor pools, query pools).
+template <class Handle, void (*Destroy)(VkDevice, Handle, const VkAllocationCallbacks*)>
+class Owned {
+public:
+    Owned() = default;
+    Owned(VkDevice device, Handle handle) : device_(device), handle_(handle) {}
+    ~Owned() { reset(); }
+    Owned(Owned&& o) noexcept : device_(o.device_), handle_(o.handle_) { o.handle_ = VK_NULL_HANDLE; }
+    Owned& operator=(Owned&& o) noexcept {
+        if (this != &o) {
+            reset();
+            device_ = o.device_;
+            handle_ = o.handle_;
+            o.handle_ = VK_NULL_HANDLE;
+        }
+        return *this;
+    }
+    Owned(const Owned&) = delete;
+    Owned& operator=(const Owned&) = delete;
+    Handle get() const { return handle_; }
+    void reset() {
+        if (handle_) Destroy(device_, handle_, nullptr);
+        handle_ = VK_NULL_HANDLE;
+    }
+
+private:
+    VkDevice device_ = VK_NULL_HANDLE;
+    Handle handle_ = VK_NULL_HANDLE;
+};
+using DescriptorPool = Owned<VkDescriptorPool, vkDestroyDescriptorPool>;
+using QueryPool = Owned<VkQueryPool, vkDestroyQueryPool>;
 
 // A range of a buffer as a descriptor sees it.
 struct BufferRange {
