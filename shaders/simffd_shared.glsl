@@ -206,13 +206,24 @@ SIMFFD_FN int simffd_fold_axis(int i, int j, int policy, uint seed) {
 // One sheet cell's contribution to a lattice vertex (DESIGN §5, eq. 4–6): `d` = r_j − c_i,
 // `u` the fold axis, `v` the in-plane axis across it, `n` = e_z, `h_v` the cell size along
 // v, `fold` the accumulated A_i. Zero outside the window.
+// It is split in two so that a caller may evaluate the window once per distinct b̃ (the CPU
+// reference memoizes it); simffd_fold_displacement is exactly the two in sequence.
+SIMFFD_FN float simffd_fold_across(vec3 d, vec3 v, float h_v) {
+    return dot(d, v) / h_v;
+}
+
+// The contribution for a given b̃ = simffd_fold_across(d, v, h_v) and its window value w.
+SIMFFD_FN vec3 simffd_fold_term(vec3 d, vec3 u, vec3 v, vec3 n, float b, float w, float fold,
+                                float lift, float pull) {
+    if (w == 0.0f) return vec3(0.0f);
+    float a = dot(d, u);
+    return (fold * abs(a) * w) * (lift * n - (pull * b) * v);
+}
+
 SIMFFD_FN vec3 simffd_fold_displacement(vec3 d, vec3 u, vec3 v, vec3 n, float h_v, float fold,
                                         float lift, float pull, float falloff, int shape) {
-    float a = dot(d, u);
-    float b = dot(d, v) / h_v;
-    float w = simffd_window(b, falloff, shape);
-    if (w == 0.0f) return vec3(0.0f);
-    return (fold * abs(a) * w) * (lift * n - (pull * b) * v);
+    float b = simffd_fold_across(d, v, h_v);
+    return simffd_fold_term(d, u, v, n, b, simffd_window(b, falloff, shape), fold, lift, pull);
 }
 
 // Strain limiting (DESIGN §6): the move of vertex x_v that brings its spring to x_u back to

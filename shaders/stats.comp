@@ -10,7 +10,9 @@
 layout(push_constant) uniform PushBlock { StatsPush pc; };
 
 layout(std430, binding = SIMFFD_STATS_EDGES) readonly buffer Edges { uvec2 edges[]; };
-layout(std430, binding = SIMFFD_STATS_EDGE_REST_LENGTHS) readonly buffer EdgeRest { float edge_rest_lengths[]; };
+layout(std430, binding = SIMFFD_STATS_EDGE_REST_LENGTHS) readonly buffer EdgeRest {
+    float edge_rest_lengths[];
+};
 layout(std430, binding = SIMFFD_STATS_REST) readonly buffer Rest { vec4 rest[]; };
 layout(std430, binding = SIMFFD_STATS_BEFORE) readonly buffer Before { vec4 before[]; };
 layout(std430, binding = SIMFFD_STATS_AFTER) readonly buffer After { vec4 after[]; };

@@ -23,20 +23,33 @@ foreach(stage vert frag)
     list(APPEND SIMFFD_APP_SPIRV_HEADERS ${header})
 endforeach()
 
-add_library(simffd_app_lib STATIC
-    cli.cpp cli.hpp
+# File formats and scenes, no Vulkan: also what the fuzzers link.
+add_library(simffd_app_io STATIC
     image.cpp image.hpp
     mesh_io.cpp mesh_io.hpp
+    scene.cpp scene.hpp)
+target_include_directories(simffd_app_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(simffd_app_io
+    PUBLIC simffd_burn nlohmann_json::nlohmann_json
+    PRIVATE assimp::assimp)
+target_compile_features(simffd_app_io PUBLIC cxx_std_20)
+target_compile_options(simffd_app_io PRIVATE -Wall -Wextra)
+
+if(NOT TARGET simffd_vulkan)
+    return()  # the CLI and renderer need simffd::vulkan
+endif()
+
+add_library(simffd_app_lib STATIC
+    cli.cpp cli.hpp
     renderer.cpp renderer.hpp
     run.cpp run.hpp
-    scene.cpp scene.hpp
     ${SIMFFD_APP_SPIRV_HEADERS})
 target_include_directories(simffd_app_lib
     PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
     PRIVATE ${SIMFFD_APP_SPIRV_DIR})
 target_link_libraries(simffd_app_lib
-    PUBLIC simffd::vulkan simffd_burn nlohmann_json::nlohmann_json
-    PRIVATE assimp::assimp CLI11::CLI11)
+    PUBLIC simffd::vulkan simffd_app_io
+    PRIVATE CLI11::CLI11)
 target_compile_features(simffd_app_lib PUBLIC cxx_std_20)
 # `VkFooCreateInfo info{VK_STRUCTURE_TYPE_...}` zero-fills the rest on purpose.
 target_compile_options(simffd_app_lib PRIVATE -Wall -Wextra -Wno-missing-field-initializers)

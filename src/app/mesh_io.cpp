@@ -9,6 +9,14 @@
 #include <limits>
 #include <sstream>
 
+#include <chrono>
+
+#include <poll.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -68,9 +76,9 @@ void check_header_counts(const std::string& path, std::uintmax_t file_size) {
     }
 }
 
-}  // namespace
 
-Mesh load_mesh(const std::string& path) {
+// The whole import, in whatever process runs it.
+Mesh import_mesh(const std::string& path) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec))
         throw Error("mesh file '" + path + "' does not exist or is not a file");
@@ -115,6 +123,134 @@ Mesh load_mesh(const std::string& path) {
     } catch (const Error& e) {
         throw Error("mesh file '" + path + "': " + e.what());
     }
+    return mesh;
+}
+
+// --- Running the import in a child process -------------------------------------------
+// assimp is not hardened against malformed files: fuzzing found PLY headers that make it
+// loop forever, and corrupt counts that make it allocate without bound. The import runs
+// in a forked child with a memory limit; the parent waits with a deadline, so a hang or a
+// crash inside assimp becomes an Error, never the CLI's own hang or crash.
+
+bool write_all(int fd, const void* data, std::size_t size) {
+    const char* p = static_cast<const char*>(data);
+    while (size > 0) {
+        const ssize_t n = ::write(fd, p, size);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return false;
+        p += n;
+        size -= std::size_t(n);
+    }
+    return true;
+}
+
+[[noreturn]] void run_child(int fd, const std::string& path, std::size_t memory_bytes) {
+#if !defined(__SANITIZE_ADDRESS__) && !defined(SIMFFD_HAS_ASAN)
+    // (ASan reserves terabytes of address space, so the limit only applies without it.)
+    if (memory_bytes > 0) {
+        rlimit limit{rlim_t(memory_bytes), rlim_t(memory_bytes)};
+        setrlimit(RLIMIT_AS, &limit);
+    }
+#else
+    (void)memory_bytes;
+#endif
+    std::uint64_t header[4] = {0, 0, 0, 0};  // status (0 ok, 1 error), #positions, #normals, #indices
+    std::string message;
+    Mesh mesh;
+    try {
+        mesh = import_mesh(path);
+        header[1] = mesh.positions.size();
+        header[2] = mesh.normals.size();
+        header[3] = mesh.indices.size();
+    } catch (const std::bad_alloc&) {
+        header[0] = 1;
+        message = "mesh file '" + path + "' needs more memory than the import limit allows (malformed counts?)";
+    } catch (const std::exception& e) {
+        header[0] = 1;
+        message = e.what();
+    }
+    bool ok = write_all(fd, header, sizeof header);
+    if (header[0] != 0) {
+        ok = ok && write_all(fd, message.data(), message.size());
+    } else {
+        ok = ok && write_all(fd, mesh.positions.data(), mesh.positions.size() * sizeof(glm::vec3)) &&
+             write_all(fd, mesh.normals.data(), mesh.normals.size() * sizeof(glm::vec3)) &&
+             write_all(fd, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
+    }
+    ::close(fd);
+    ::_exit(ok ? 0 : 1);
+}
+
+}  // namespace
+
+Mesh load_mesh(const std::string& path, const ImportLimits& limits) {
+    int fds[2];
+    if (::pipe(fds) != 0) throw Error("cannot create a pipe to import '" + path + "'");
+    std::fflush(nullptr);
+    const pid_t child = ::fork();
+    if (child < 0) {
+        ::close(fds[0]);
+        ::close(fds[1]);
+        throw Error("cannot fork to import '" + path + "'");
+    }
+    if (child == 0) {
+        ::close(fds[0]);
+        run_child(fds[1], path, limits.memory_bytes);
+    }
+    ::close(fds[1]);
+
+    // Read everything the child sends, until it closes the pipe or the deadline passes.
+    std::string bytes;
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::milliseconds(long(limits.timeout_seconds * 1000.0));
+    bool timed_out = false;
+    char buffer[1 << 16];
+    for (;;) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            deadline - std::chrono::steady_clock::now()).count();
+        if (left <= 0) {
+            timed_out = true;
+            break;
+        }
+        pollfd pfd{fds[0], POLLIN, 0};
+        const int ready = ::poll(&pfd, 1, int(std::min<long long>(left, 1000)));
+        if (ready < 0 && errno == EINTR) continue;
+        if (ready <= 0) continue;
+        const ssize_t n = ::read(fds[0], buffer, sizeof buffer);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) break;
+        bytes.append(buffer, std::size_t(n));
+    }
+    ::close(fds[0]);
+    if (timed_out) ::kill(child, SIGKILL);
+    int status = 0;
+    while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+    }
+    if (timed_out)
+        throw Error("mesh file '" + path + "': the importer did not finish within " +
+                    std::to_string(int(limits.timeout_seconds)) + " s (malformed file?)");
+    if (WIFSIGNALED(status))
+        throw Error("mesh file '" + path + "': the importer crashed (signal " +
+                    std::to_string(WTERMSIG(status)) + "); the file is malformed");
+
+    std::uint64_t header[4];
+    if (bytes.size() < sizeof header)
+        throw Error("mesh file '" + path + "': the importer stopped without an answer");
+    std::memcpy(header, bytes.data(), sizeof header);
+    if (header[0] != 0) throw Error(bytes.substr(sizeof header));
+    const std::size_t expected = sizeof header + (header[1] + header[2]) * sizeof(glm::vec3) +
+                                 header[3] * sizeof(std::uint32_t);
+    if (bytes.size() != expected) throw Error("mesh file '" + path + "': the importer's answer was cut short");
+    Mesh mesh;
+    mesh.positions.resize(header[1]);
+    mesh.normals.resize(header[2]);
+    mesh.indices.resize(header[3]);
+    const char* p = bytes.data() + sizeof header;
+    std::memcpy(mesh.positions.data(), p, header[1] * sizeof(glm::vec3));
+    p += header[1] * sizeof(glm::vec3);
+    std::memcpy(mesh.normals.data(), p, header[2] * sizeof(glm::vec3));
+    p += header[2] * sizeof(glm::vec3);
+    std::memcpy(mesh.indices.data(), p, header[3] * sizeof(std::uint32_t));
     return mesh;
 }
 

@@ -2,6 +2,7 @@
 // and OBJ out for exported frames.
 #pragma once
 
+#include <cstddef>
 #include <span>
 #include <string>
 
@@ -11,11 +12,18 @@
 
 namespace simffd::app {
 
+// Limits on importing one mesh file: the import runs in a child process, so a malformed
+// file that makes the importer hang, crash or allocate without bound becomes an Error.
+struct ImportLimits {
+    double timeout_seconds = 120.0;
+    std::size_t memory_bytes = std::size_t(8) << 30;  // address-space limit of the child
+};
+
 // Loads every triangle of every mesh in the file (node transforms applied, polygons
 // triangulated, identical vertices joined, points and lines dropped) as one mesh with
 // smooth normals. Throws simffd::Error with the file name and the reason for a missing,
 // unreadable, malformed or empty file, or one that simffd::validate_mesh rejects.
-Mesh load_mesh(const std::string& path);
+Mesh load_mesh(const std::string& path, const ImportLimits& limits = {});
 
 // Scales uniformly so the longest bounding-box extent is `longest` and moves the box
 // centre to `center`.

@@ -91,7 +91,7 @@ void CpuDeformer::step(const FieldsView& fields, float dt) {
     const Lattice& lattice = binding_.lattice;
 
     // 1. Per-face averaging.
-    average_faces(binding_.faces, mesh, fields, stages_.face_values);
+    average_faces(binding_.faces, mesh, fields, stages_.face_values, settings_.threads);
 
     // 2. Per-cell drive and accumulation.
     const bool is_match = binding_.model == Model::match;

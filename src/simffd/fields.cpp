@@ -1,7 +1,9 @@
 #include <simffd/fields.hpp>
 
+#include <algorithm>
 #include <string>
 
+#include <simffd/detail/parallel.hpp>
 #include <simffd/detail/shared_math.hpp>
 #include <simffd/error.hpp>
 
@@ -17,31 +19,69 @@ void validate_fields(const FieldsView& fields, const MeshView& mesh) {
                     std::to_string(expected) + (per_vertex ? " vertices" : " triangles"));
 }
 
+namespace {
+
+// One face's sum, in CSR order (simffd_face_accumulate is the sequential chain the GPU runs
+// too). Triangle values are formed a block ahead of the chain: they are independent of it,
+// so their loads and divisions overlap instead of sitting on the chain's critical path.
+template <bool PerVertex>
+glm::vec4 face_value(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
+                     std::size_t f) {
+    constexpr std::uint32_t kBlock = 32;
+    float temperature[kBlock], rate[kBlock];
+    glm::vec3 sum(0.0f);
+    for (std::uint32_t b = bins.offsets[f]; b < bins.offsets[f + 1]; b += kBlock) {
+        const std::uint32_t n = std::min(kBlock, bins.offsets[f + 1] - b);
+        if constexpr (PerVertex) {
+            // A face's triangles come in runs scattered over the index buffer, which the
+            // hardware prefetcher follows poorly: fetch the next block's indices now.
+            const std::uint32_t ahead = std::min(kBlock, bins.offsets[f + 1] - std::min(bins.offsets[f + 1], b + kBlock));
+            for (std::uint32_t e = 0; e < ahead; ++e)
+                __builtin_prefetch(mesh.indices + 3 * std::size_t(bins.triangles[b + kBlock + e]));
+        }
+        for (std::uint32_t e = 0; e < n; ++e) {
+            const std::uint32_t t = bins.triangles[b + e];
+            if constexpr (PerVertex) {
+                const std::uint32_t* tri = mesh.indices + 3 * std::size_t(t);
+                temperature[e] = shared::simffd_triangle_value(
+                    fields.temperature[tri[0]], fields.temperature[tri[1]], fields.temperature[tri[2]]);
+                rate[e] = shared::simffd_triangle_value(fields.pyrolysis_rate[tri[0]],
+                                                        fields.pyrolysis_rate[tri[1]],
+                                                        fields.pyrolysis_rate[tri[2]]);
+            } else {
+                temperature[e] = fields.temperature[t];
+                rate[e] = fields.pyrolysis_rate[t];
+            }
+        }
+        for (std::uint32_t e = 0; e < n; ++e)
+            sum = shared::simffd_face_accumulate(sum, bins.areas[b + e], temperature[e], rate[e]);
+    }
+    return shared::simffd_face_mean(sum);
+}
+
+}  // namespace
+
 void average_faces(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
-                   std::vector<glm::vec4>& face_values) {
+                   std::vector<glm::vec4>& face_values, int threads) {
     validate_fields(fields, mesh);
     const bool per_vertex = fields.domain == FieldDomain::per_vertex;
-    face_values.assign(bins.face_count(), glm::vec4(0.0f));
-    for (std::size_t f = 0; f < bins.face_count(); ++f) {
-        glm::vec3 sum(0.0f);
-        for (std::uint32_t e = bins.offsets[f]; e < bins.offsets[f + 1]; ++e) {
-            const std::uint32_t t = bins.triangles[e];
-            float temperature, rate;
-            if (per_vertex) {
-                const std::uint32_t* tri = mesh.indices + 3 * std::size_t(t);
-                temperature = shared::simffd_triangle_value(
-                    fields.temperature[tri[0]], fields.temperature[tri[1]], fields.temperature[tri[2]]);
-                rate = shared::simffd_triangle_value(fields.pyrolysis_rate[tri[0]],
-                                                     fields.pyrolysis_rate[tri[1]],
-                                                     fields.pyrolysis_rate[tri[2]]);
-            } else {
-                temperature = fields.temperature[t];
-                rate = fields.pyrolysis_rate[t];
-            }
-            sum = shared::simffd_face_accumulate(sum, bins.areas[e], temperature, rate);
-        }
-        face_values[f] = shared::simffd_face_mean(sum);
-    }
+    const std::size_t faces = bins.face_count();
+    face_values.assign(faces, glm::vec4(0.0f));
+    if (faces == 0) return;
+    // Split by triangles, not faces (their sizes differ widely): the chunk [b, e) of bin
+    // entries owns the faces whose lists start in it; the last chunk also owns the empty
+    // faces at the end.
+    const std::size_t entries = bins.offsets[faces];
+    const auto first_face_at = [&](std::size_t entry) {
+        return std::size_t(std::lower_bound(bins.offsets.begin(), bins.offsets.begin() + std::ptrdiff_t(faces),
+                                            std::uint32_t(entry)) - bins.offsets.begin());
+    };
+    detail::parallel_for(std::max<std::size_t>(entries, 1), threads, [&](std::size_t b, std::size_t e) {
+        const std::size_t f_end = e >= entries ? faces : first_face_at(e);
+        for (std::size_t f = first_face_at(b); f < f_end; ++f)
+            face_values[f] = per_vertex ? face_value<true>(bins, mesh, fields, f)
+                                        : face_value<false>(bins, mesh, fields, f);
+    });
 }
 
 }  // namespace simffd

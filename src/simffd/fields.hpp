@@ -30,7 +30,10 @@ void validate_fields(const FieldsView& fields, const MeshView& mesh);
 
 // Per proxy face (T, dP/dt, total area, 0): the area-weighted means; area 0 marks an empty
 // face (T and dP/dt are then 0). Gathers in the fixed CSR order, so it is deterministic.
+// Faces are split over `threads` threads (0: hardware concurrency) by their triangle
+// counts; each face is summed by one thread in CSR order, so the result does not depend on
+// the count.
 void average_faces(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
-                   std::vector<glm::vec4>& face_values);
+                   std::vector<glm::vec4>& face_values, int threads = 0);
 
 }  // namespace simffd

@@ -41,7 +41,7 @@ public:
 const char* result_name(VkResult result);
 
 struct ContextOptions {
-    bool validation = false;               // VK_LAYER_KHRONOS_validation + debug messenger
+    bool validation = false;                  // VK_LAYER_KHRONOS_validation + debug messenger
     bool synchronization_validation = false;  // implies validation (VK_EXT_validation_features)
     // Device choice: discrete > integrated > virtual > CPU. A filter is a substring of the
     // device name or a decimal index into vkEnumeratePhysicalDevices' list; the environment
@@ -118,7 +118,7 @@ private:
 struct VertexBufferTarget {
     VkBuffer buffer = VK_NULL_HANDLE;
     VkDeviceSize offset = 0;
-    VkDeviceSize size = 0;                  // bytes usable from `offset`
+    VkDeviceSize size = 0;  // bytes usable from `offset`
     std::uint32_t stride = 24;
     std::uint32_t position_offset = 0;
     std::uint32_t normal_offset = 12;
@@ -150,7 +150,7 @@ struct VulkanDeformerOptions {
     // maxStorageBufferRange (128 MiB on lavapipe, 4 GiB on most desktop GPUs); a smaller
     // value caps it, so tests exercise the chunked path on small meshes.
     VkDeviceSize max_binding_bytes = 0;
-    std::uint32_t workgroup_size = 64;      // local_size_x of every kernel
+    std::uint32_t workgroup_size = 64;  // local_size_x of every kernel
 };
 
 // The Vulkan backend: the same stages, inputs and per-stage outputs as simffd::CpuDeformer.

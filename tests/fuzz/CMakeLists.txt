@@ -9,3 +9,13 @@ add_executable(fuzz_core fuzz_core.cpp)
 target_link_libraries(fuzz_core PRIVATE simffd::core)
 target_compile_options(fuzz_core PRIVATE ${SIMFFD_FUZZ_FLAGS})
 target_link_options(fuzz_core PRIVATE ${SIMFFD_FUZZ_FLAGS})
+
+# File loaders (need the app's I/O library: SIMFFD_BUILD_APP=ON; Vulkan not needed).
+if(TARGET simffd_app_io)
+    foreach(name mesh scene)
+        add_executable(fuzz_${name} fuzz_${name}.cpp)
+        target_link_libraries(fuzz_${name} PRIVATE simffd_app_io)
+        target_compile_options(fuzz_${name} PRIVATE ${SIMFFD_FUZZ_FLAGS})
+        target_link_options(fuzz_${name} PRIVATE ${SIMFFD_FUZZ_FLAGS})
+    endforeach()
+endif()

@@ -45,12 +45,12 @@ struct ValidationLog {
 };
 
 // Skips (locally) or fails (CI=true) the test for a NoDeviceError.
-#define SIMFFD_NO_DEVICE(error)                                                   \
-    do {                                                                          \
-        if (::simffd::gpu_test::in_ci())                                          \
-            FAIL() << "no Vulkan device in CI: " << (error).what();               \
-        else                                                                      \
-            GTEST_SKIP() << "no Vulkan device: " << (error).what();               \
+#define SIMFFD_NO_DEVICE(error)                                     \
+    do {                                                            \
+        if (::simffd::gpu_test::in_ci())                            \
+            FAIL() << "no Vulkan device in CI: " << (error).what(); \
+        else                                                        \
+            GTEST_SKIP() << "no Vulkan device: " << (error).what(); \
     } while (0)
 
 // Every GPU test: a headless context with validation and synchronization validation; the
@@ -76,6 +76,41 @@ protected:
 
     std::shared_ptr<ValidationLog> log_ = std::make_shared<ValidationLog>();
     std::shared_ptr<vk::Context> ctx_;
+};
+
+// A host-visible, mapped buffer on the context's device, for tests that play the caller.
+struct TestBuffer {
+    VkDevice device = VK_NULL_HANDLE;
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    unsigned char* mapped = nullptr;
+
+    TestBuffer(const vk::Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage)
+        : device(ctx.device()) {
+        VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+        info.size = size;
+        info.usage = usage;
+        if (vkCreateBuffer(device, &info, nullptr, &buffer) != VK_SUCCESS)
+            throw Error("test: vkCreateBuffer failed");
+        VkMemoryRequirements req;
+        vkGetBufferMemoryRequirements(device, buffer, &req);
+        VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+        alloc.allocationSize = req.size;
+        alloc.memoryTypeIndex =
+            ctx.find_memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
+                                                         VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+        if (vkAllocateMemory(device, &alloc, nullptr, &memory) != VK_SUCCESS ||
+            vkBindBufferMemory(device, buffer, memory, 0) != VK_SUCCESS ||
+            vkMapMemory(device, memory, 0, VK_WHOLE_SIZE, 0, reinterpret_cast<void**>(&mapped)) !=
+                VK_SUCCESS)
+            throw Error("test: buffer memory setup failed");
+    }
+    ~TestBuffer() {
+        vkDestroyBuffer(device, buffer, nullptr);
+        vkFreeMemory(device, memory, nullptr);
+    }
+    TestBuffer(const TestBuffer&) = delete;
+    TestBuffer& operator=(const TestBuffer&) = delete;
 };
 
 // Per-vertex fields of a burn in progress at step `step`: a hot side that grows, noise, and
@@ -116,7 +151,8 @@ inline std::vector<glm::vec3> triangle_centroids(const Mesh& m) {
     std::vector<glm::vec3> c(m.indices.size() / 3);
     for (std::size_t t = 0; t < c.size(); ++t)
         c[t] = (m.positions[m.indices[3 * t]] + m.positions[m.indices[3 * t + 1]] +
-                m.positions[m.indices[3 * t + 2]]) / 3.0f;
+                m.positions[m.indices[3 * t + 2]]) /
+               3.0f;
     return c;
 }
 
@@ -148,7 +184,8 @@ float expect_close(const std::string& what, const std::vector<glm::vec<N, float>
         float e = 0.0f;
         for (int c = 0; c < N; ++c) {
             const float d = std::abs(gpu[i][c] - cpu[i][c]);
-            const bool same = gpu[i][c] == cpu[i][c] || (std::isnan(gpu[i][c]) && std::isnan(cpu[i][c]));
+            const bool same =
+                gpu[i][c] == cpu[i][c] || (std::isnan(gpu[i][c]) && std::isnan(cpu[i][c]));
             if (!same && !(d <= tolerance[c])) ok = false;
             e = std::max(e, same ? 0.0f : (d == d ? d : std::numeric_limits<float>::infinity()));
         }
@@ -161,11 +198,12 @@ float expect_close(const std::string& what, const std::vector<glm::vec<N, float>
     }
     const double mean = gpu.empty() ? 0.0 : sum / double(gpu.size());
     if (bad > 0)
-        ADD_FAILURE() << what << ": " << bad << " of " << gpu.size() << " elements beyond tolerance "
-                      << str(tolerance) << "; first at index " << first_bad << ": gpu "
-                      << str(gpu[first_bad]) << " cpu " << str(cpu[first_bad]) << "; max error "
-                      << worst << " at index " << worst_index << " (gpu " << str(gpu[worst_index])
-                      << " cpu " << str(cpu[worst_index]) << "), mean error " << mean;
+        ADD_FAILURE() << what << ": " << bad << " of " << gpu.size()
+                      << " elements beyond tolerance " << str(tolerance) << "; first at index "
+                      << first_bad << ": gpu " << str(gpu[first_bad]) << " cpu "
+                      << str(cpu[first_bad]) << "; max error " << worst << " at index "
+                      << worst_index << " (gpu " << str(gpu[worst_index]) << " cpu "
+                      << str(cpu[worst_index]) << "), mean error " << mean;
     return worst;
 }
 
@@ -178,7 +216,8 @@ float expect_close(const std::string& what, const std::vector<glm::vec<N, float>
 // Bitwise equality of two stage sets (reproducibility).
 template <class T>
 bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-    return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+    return a.size() == b.size() &&
+           (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
 inline void expect_same_bits(const StageData& a, const StageData& b) {

@@ -33,7 +33,8 @@ TEST_F(ContextTest, FilterMatchingNoDeviceThrowsNoDeviceError) {
         vk::Context::create_headless(options);
         FAIL() << "expected NoDeviceError";
     } catch (const vk::NoDeviceError& e) {
-        EXPECT_NE(std::string(e.what()).find("no such device, surely"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("no such device, surely"), std::string::npos)
+            << e.what();
         EXPECT_NE(std::string(e.what()).find(ctx_->device_name()), std::string::npos)
             << "the message lists the devices found: " << e.what();
     }
@@ -92,7 +93,8 @@ TEST_F(ContextTest, ValidationAndSyncValidationReportMessages) {
     });
     EXPECT_GE(seen->size(), 2u) << "synchronization validation did not report the hazard";
     bool hazard = false;
-    for (const std::string& m : *seen) hazard = hazard || m.find("SYNC-HAZARD") != std::string::npos;
+    for (const std::string& m : *seen)
+        hazard = hazard || m.find("SYNC-HAZARD") != std::string::npos;
     EXPECT_TRUE(hazard);
     vkDestroyBuffer(ctx->device(), buffer, nullptr);
     vkFreeMemory(ctx->device(), memory, nullptr);
@@ -106,7 +108,8 @@ TEST_F(ContextTest, MissingDeviceExtensionIsNamed) {
         vk::Context::create_headless(options);
         FAIL() << "expected an Error";
     } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find("VK_SIMFFD_not_an_extension"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("VK_SIMFFD_not_an_extension"), std::string::npos)
+            << e.what();
     }
 }
 

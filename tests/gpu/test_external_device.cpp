@@ -11,7 +11,8 @@ namespace {
 
 VKAPI_ATTR VkBool32 VKAPI_CALL count_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                              VkDebugUtilsMessageTypeFlagsEXT,
-                                             const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
+                                             const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                             void* user) {
     if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT &&
         !(data->pMessageIdName && std::strcmp(data->pMessageIdName, "Loader Message") == 0))
         static_cast<ValidationLog*>(user)->add(data->pMessage);
@@ -32,14 +33,19 @@ struct CallerVulkan {
     // Returns false when there is no device with a compute queue.
     bool create() {
         const char* layer = "VK_LAYER_KHRONOS_validation";
-        const char* extensions[] = {VK_EXT_DEBUG_UTILS_EXTENSION_NAME, VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME};
-        VkDebugUtilsMessengerCreateInfoEXT m{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-        m.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-        m.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+        const char* extensions[] = {VK_EXT_DEBUG_UTILS_EXTENSION_NAME,
+                                    VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME};
+        VkDebugUtilsMessengerCreateInfoEXT m{
+            VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+        m.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
+                            VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+        m.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
+                        VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
                         VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
         m.pfnUserCallback = count_message;
         m.pUserData = &log;
-        const VkValidationFeatureEnableEXT sync = VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
+        const VkValidationFeatureEnableEXT sync =
+            VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
         VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
         features.enabledValidationFeatureCount = 1;
         features.pEnabledValidationFeatures = &sync;
@@ -128,10 +134,11 @@ TEST(ExternalDevice, WritesInterleavedBufferAtOffsetAndStrideOnly) {
     vkGetBufferMemoryRequirements(caller->device, buffer, &req);
     VkPhysicalDeviceMemoryProperties mp;
     vkGetPhysicalDeviceMemoryProperties(caller->physical, &mp);
-    const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+    const VkMemoryPropertyFlags host =
+        VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
     std::uint32_t type = 0;
-    while (type < mp.memoryTypeCount &&
-           !((req.memoryTypeBits >> type) & 1u && (mp.memoryTypes[type].propertyFlags & host) == host))
+    while (type < mp.memoryTypeCount && !((req.memoryTypeBits >> type) & 1u &&
+                                          (mp.memoryTypes[type].propertyFlags & host) == host))
         ++type;
     ASSERT_LT(type, mp.memoryTypeCount);
     VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
@@ -141,15 +148,16 @@ TEST(ExternalDevice, WritesInterleavedBufferAtOffsetAndStrideOnly) {
     ASSERT_EQ(vkAllocateMemory(caller->device, &alloc, nullptr, &memory), VK_SUCCESS);
     ASSERT_EQ(vkBindBufferMemory(caller->device, buffer, memory, 0), VK_SUCCESS);
     unsigned char* mapped = nullptr;
-    ASSERT_EQ(vkMapMemory(caller->device, memory, 0, VK_WHOLE_SIZE, 0, reinterpret_cast<void**>(&mapped)),
-              VK_SUCCESS);
+    ASSERT_EQ(
+        vkMapMemory(caller->device, memory, 0, VK_WHOLE_SIZE, 0, reinterpret_cast<void**>(&mapped)),
+        VK_SUCCESS);
     std::memset(mapped, 0xA5, bytes);
 
     StageData from_stages;
     CpuDeformer cpu(mesh.view(), settings);
     {
-        vk::ExternalDevice external{caller->instance, caller->physical, caller->device, caller->queue,
-                                    caller->family};
+        vk::ExternalDevice external{caller->instance, caller->physical, caller->device,
+                                    caller->queue, caller->family};
         auto ctx = vk::Context::wrap(external);
         EXPECT_EQ(ctx->device(), caller->device);
         vk::VulkanDeformer gpu(ctx, mesh.view(), settings);
@@ -162,7 +170,8 @@ TEST(ExternalDevice, WritesInterleavedBufferAtOffsetAndStrideOnly) {
         target.normal_offset = normal_offset;
         gpu.set_output(target);
         for (int step = 0; step < 3; ++step) {
-            const Fields f = burn_fields(mesh.positions, [](glm::vec3 p) { return p.z / 0.11f; }, step, 21u);
+            const Fields f = burn_fields(
+                mesh.positions, [](glm::vec3 p) { return p.z / 0.11f; }, step, 21u);
             gpu.step(f.view(), 0.1f);
             cpu.step(f.view(), 0.1f);
         }
@@ -185,9 +194,11 @@ TEST(ExternalDevice, WritesInterleavedBufferAtOffsetAndStrideOnly) {
         std::memcpy(&positions[v], mapped + offset + v * stride + position_offset, 12);
         std::memcpy(&normals[v], mapped + offset + v * stride + normal_offset, 12);
     }
-    EXPECT_TRUE(same_bits(positions, from_stages.positions)) << "read_stages reads the caller's buffer";
+    EXPECT_TRUE(same_bits(positions, from_stages.positions))
+        << "read_stages reads the caller's buffer";
     EXPECT_TRUE(same_bits(normals, from_stages.normals));
-    expect_close("positions", positions, cpu.stages().positions, 2e-5f * object_size(cpu.binding()));
+    expect_close("positions", positions, cpu.stages().positions,
+                 2e-5f * object_size(cpu.binding()));
     expect_close("normals", normals, cpu.stages().normals, 1e-4f);
 
     vkDestroyBuffer(caller->device, buffer, nullptr);

@@ -30,10 +30,13 @@ struct Scenario {
 };
 
 // The matchstick lies along +x with +z up: a hotter top bends it up (and the burn goes on).
-float match_side(glm::vec3 p) { return p.z / 0.11f; }
+float match_side(glm::vec3 p) {
+    return p.z / 0.11f;
+}
 // The sheet: a hotter top (z > 0) in a blob around (2, 1) crumples it.
 float sheet_side(glm::vec3 p) {
-    const float blob = std::exp(-0.15f * ((p.x - 2.0f) * (p.x - 2.0f) + (p.y - 1.0f) * (p.y - 1.0f)));
+    const float blob =
+        std::exp(-0.15f * ((p.x - 2.0f) * (p.x - 2.0f) + (p.y - 1.0f) * (p.y - 1.0f)));
     return (p.z > 0.0f ? 1.0f : -1.0f) * blob;
 }
 
@@ -76,7 +79,8 @@ Fields fields_for(const Scenario& s, int step) {
 // stage (the previous stage's GPU output): comparing against it isolates each kernel from
 // the differences it inherits.
 StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, const Fields& f,
-                                     const StageData& gpu, const std::vector<glm::vec2>& gpu_previous_state) {
+                                     const StageData& gpu,
+                                     const std::vector<glm::vec2>& gpu_previous_state) {
     const Binding& b = cpu.binding();
     const MeshView mesh = cpu.rest_mesh();
     StageData e;
@@ -87,12 +91,13 @@ StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, 
     else
         sheet_drive(b.lattice, gpu.face_values, s.settings.sheet, e.drive);
     const float limit = match ? s.settings.match.max_angle : s.settings.sheet.max_fold;
-    const bool instantaneous = match ? s.settings.match.instantaneous : s.settings.sheet.instantaneous;
+    const bool instantaneous =
+        match ? s.settings.match.instantaneous : s.settings.sheet.instantaneous;
     e.state.resize(gpu.drive.size());
     for (std::size_t c = 0; c < e.state.size(); ++c)
         for (int a = 0; a < 2; ++a)
-            e.state[c][a] = shared::simffd_accumulate(gpu_previous_state[c][a], gpu.drive[c][a], s.dt,
-                                                      limit, instantaneous);
+            e.state[c][a] = shared::simffd_accumulate(gpu_previous_state[c][a], gpu.drive[c][a],
+                                                      s.dt, limit, instantaneous);
     if (match)
         match_lattice(b.lattice, gpu.state, s.settings.match.anchor, e.lattice_deformed);
     else
@@ -114,7 +119,8 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
     vk::VulkanDeformer gpu(ctx, s.mesh.view(), s.settings, options);
     const float size = object_size(cpu.binding());
     const float world_scale = 1.5f;  // largest scale of object_to_world in these scenarios
-    float stage_error[3] = {0, 0, 0}, end_to_end_error[3] = {0, 0, 0};  // lattice, positions, normals
+    float stage_error[3] = {0, 0, 0},
+          end_to_end_error[3] = {0, 0, 0};  // lattice, positions, normals
     StageData g;
     std::vector<glm::vec2> previous_state(cpu.binding().lattice.cell_count(), glm::vec2(0.0f));
     for (int step = 0; step < s.steps; ++step) {
@@ -135,20 +141,26 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
         }
         // Face values (T [K], dP/dt [1/s], area, 0), drive, state: the same sums in the same
         // order, so a few ulps of their magnitude.
-        expect_close("face values", g.face_values, e.face_values, glm::vec4(1e-3f, 1e-8f, 1e-6f * max_area, 0.0f));
+        expect_close("face values", g.face_values, e.face_values,
+                     glm::vec4(1e-3f, 1e-8f, 1e-6f * max_area, 0.0f));
         expect_close("drive", g.drive, e.drive, 1e-5f * drive_scale);
         expect_close("state", g.state, e.state, 1e-5f * state_scale);
         // Lattice stages and apply: 1e-5 of the object size (driver sin/cos/sqrt).
-        stage_error[0] = std::max({stage_error[0],
-                                   expect_close("deformed lattice", g.lattice_deformed, e.lattice_deformed, 1e-5f * size),
-                                   expect_close("relaxed lattice", g.lattice_relaxed, e.lattice_relaxed, 1e-5f * size)});
-        stage_error[1] = std::max(stage_error[1], expect_close("positions", g.positions, e.positions,
-                                                               1e-5f * size * world_scale));
-        stage_error[2] = std::max(stage_error[2], expect_close("normals", g.normals, e.normals, 1e-5f));
+        stage_error[0] = std::max(
+            {stage_error[0],
+             expect_close("deformed lattice", g.lattice_deformed, e.lattice_deformed, 1e-5f * size),
+             expect_close("relaxed lattice", g.lattice_relaxed, e.lattice_relaxed, 1e-5f * size)});
+        stage_error[1] = std::max(
+            stage_error[1],
+            expect_close("positions", g.positions, e.positions, 1e-5f * size * world_scale));
+        stage_error[2] =
+            std::max(stage_error[2], expect_close("normals", g.normals, e.normals, 1e-5f));
         const StepStats gs = gpu.stats();
         const Binding& b = cpu.binding();
-        EXPECT_NEAR(gs.max_stretch_before, max_stretch(b.springs, g.lattice_deformed), 1e-6f * gs.max_stretch_before);
-        EXPECT_NEAR(gs.max_stretch_after, max_stretch(b.springs, g.lattice_relaxed), 1e-6f * gs.max_stretch_after);
+        EXPECT_NEAR(gs.max_stretch_before, max_stretch(b.springs, g.lattice_deformed),
+                    1e-6f * gs.max_stretch_before);
+        EXPECT_NEAR(gs.max_stretch_after, max_stretch(b.springs, g.lattice_relaxed),
+                    1e-6f * gs.max_stretch_after);
         EXPECT_EQ(gs.inverted_tets, count_inverted_tets(b.lattice, g.lattice_relaxed));
 
         // 2. End to end against the CPU deformer. Looser: the relaxation averages over the
@@ -157,25 +169,31 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
         // scenarios keep the jumps below the tolerance (heavily over-stretched lattices may
         // not, whichever backend computes them).
         const StageData& c = cpu.stages();
-        end_to_end_error[0] = std::max(end_to_end_error[0], expect_close("end-to-end relaxed lattice",
-                                                                         g.lattice_relaxed, c.lattice_relaxed, 5e-5f * size));
-        end_to_end_error[1] = std::max(end_to_end_error[1], expect_close("end-to-end positions", g.positions,
-                                                                         c.positions, 5e-5f * size * world_scale));
-        end_to_end_error[2] = std::max(end_to_end_error[2], expect_close("end-to-end normals", g.normals, c.normals, 5e-4f));
+        end_to_end_error[0] = std::max(end_to_end_error[0],
+                                       expect_close("end-to-end relaxed lattice", g.lattice_relaxed,
+                                                    c.lattice_relaxed, 5e-5f * size));
+        end_to_end_error[1] =
+            std::max(end_to_end_error[1], expect_close("end-to-end positions", g.positions,
+                                                       c.positions, 5e-5f * size * world_scale));
+        end_to_end_error[2] = std::max(
+            end_to_end_error[2], expect_close("end-to-end normals", g.normals, c.normals, 5e-4f));
         if (::testing::Test::HasFailure()) break;
     }
     const StepStats cs = cpu.stats();
-    std::printf("object size %.3g; max stage error: lattice %.3g, positions %.3g, normals %.3g; "
-                "end to end: %.3g, %.3g, %.3g; stretch %.4f -> %.4f\n",
-                size, stage_error[0], stage_error[1], stage_error[2], end_to_end_error[0],
-                end_to_end_error[1], end_to_end_error[2], cs.max_stretch_before, cs.max_stretch_after);
+    std::printf(
+        "object size %.3g; max stage error: lattice %.3g, positions %.3g, normals %.3g; "
+        "end to end: %.3g, %.3g, %.3g; stretch %.4f -> %.4f\n",
+        size, stage_error[0], stage_error[1], stage_error[2], end_to_end_error[0],
+        end_to_end_error[1], end_to_end_error[2], cs.max_stretch_before, cs.max_stretch_after);
     // The scenario must actually deform and relax, or the comparison proves little.
     EXPECT_GT(cs.max_stretch_before, 1.0f + s.settings.relax.tau);
 }
 
 class Parity : public GpuTest {};
 
-TEST_F(Parity, MatchStageByStage) { run_parity(ctx_, match_scenario(3000)); }
+TEST_F(Parity, MatchStageByStage) {
+    run_parity(ctx_, match_scenario(3000));
+}
 
 TEST_F(Parity, MatchPerTriangleFieldsAndMiddleAnchor) {
     Scenario s = match_scenario(2000);
@@ -185,7 +203,9 @@ TEST_F(Parity, MatchPerTriangleFieldsAndMiddleAnchor) {
     run_parity(ctx_, s);
 }
 
-TEST_F(Parity, SheetStageByStage) { run_parity(ctx_, sheet_scenario(3000)); }
+TEST_F(Parity, SheetStageByStage) {
+    run_parity(ctx_, sheet_scenario(3000));
+}
 
 TEST_F(Parity, SheetRandomAxesGaussianWindow) {
     Scenario s = sheet_scenario(2000);
@@ -242,7 +262,8 @@ TEST_F(Scale, DISABLED_SeventeenMillionVertices) {
                 s.mesh.positions.size(), s.mesh.indices.size() / 3, gpu.vertex_chunk_count(),
                 gpu.bin_chunk_count());
     for (int step = 0; step < 2; ++step) gpu.step(fields_for(s, step).view(), s.dt);
-    std::printf("timings: total %.1f ms (apply %.1f ms)\n", gpu.timings().total_ms, gpu.timings().apply_ms);
+    std::printf("timings: total %.1f ms (apply %.1f ms)\n", gpu.timings().total_ms,
+                gpu.timings().apply_ms);
     StageData g;
     gpu.read_stages(g);
     // Every 997th vertex against the CPU apply of the GPU's relaxed lattice.
@@ -251,10 +272,12 @@ TEST_F(Scale, DISABLED_SeventeenMillionVertices) {
     std::vector<glm::vec3> got, want;
     for (std::size_t v = 0; v < s.mesh.positions.size(); v += 997) {
         got.push_back(g.positions[v]);
-        want.push_back(glm::vec3(m * glm::vec4(deform_point(b.lattice, g.lattice_relaxed, s.mesh.positions[v]), 1.0f)));
+        want.push_back(glm::vec3(
+            m * glm::vec4(deform_point(b.lattice, g.lattice_relaxed, s.mesh.positions[v]), 1.0f)));
     }
     got.push_back(g.positions.back());
-    want.push_back(glm::vec3(m * glm::vec4(deform_point(b.lattice, g.lattice_relaxed, s.mesh.positions.back()), 1.0f)));
+    want.push_back(glm::vec3(
+        m * glm::vec4(deform_point(b.lattice, g.lattice_relaxed, s.mesh.positions.back()), 1.0f)));
     expect_close("sampled positions", got, want, 2e-5f * object_size(b) * 1.5f);
 }
 

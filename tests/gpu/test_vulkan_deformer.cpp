@@ -16,7 +16,9 @@ DeformerSettings match_settings() {
     return s;
 }
 
-float up(glm::vec3 p) { return p.z / 0.11f; }
+float up(glm::vec3 p) {
+    return p.z / 0.11f;
+}
 
 class VulkanDeformerTest : public GpuTest {};
 
@@ -38,7 +40,8 @@ TEST_F(VulkanDeformerTest, TwoRunsAreBitIdentical) {
     // Also after a reset and a replay of the same burn.
     StageData first = sa;
     a.reset();
-    for (int step = 0; step < 4; ++step) a.step(burn_fields(mesh.positions, up, step, 99u).view(), 0.1f);
+    for (int step = 0; step < 4; ++step)
+        a.step(burn_fields(mesh.positions, up, step, 99u).view(), 0.1f);
     a.read_stages(sa);
     expect_same_bits(sa, first);
 }
@@ -47,7 +50,8 @@ TEST_F(VulkanDeformerTest, ResetReturnsToTheRestShape) {
     const Mesh mesh = make_matchstick(1000);
     vk::VulkanDeformer gpu(ctx_, mesh.view(), match_settings());
     CpuDeformer cpu(mesh.view(), match_settings());
-    for (int step = 0; step < 3; ++step) gpu.step(burn_fields(mesh.positions, up, step, 5u).view(), 0.1f);
+    for (int step = 0; step < 3; ++step)
+        gpu.step(burn_fields(mesh.positions, up, step, 5u).view(), 0.1f);
     gpu.reset();
     StageData g;
     gpu.read_stages(g);
@@ -55,7 +59,8 @@ TEST_F(VulkanDeformerTest, ResetReturnsToTheRestShape) {
     EXPECT_TRUE(same_bits(g.state, c.state));
     EXPECT_TRUE(same_bits(g.face_values, c.face_values));
     EXPECT_TRUE(same_bits(g.lattice_relaxed, c.lattice_relaxed));
-    expect_close("positions after reset", g.positions, c.positions, 1e-6f * object_size(cpu.binding()));
+    expect_close("positions after reset", g.positions, c.positions,
+                 1e-6f * object_size(cpu.binding()));
     expect_close("normals after reset", g.normals, c.normals, 1e-5f);
     EXPECT_EQ(gpu.stats().max_stretch_after, 1.0f);
 }
@@ -68,25 +73,11 @@ TEST_F(VulkanDeformerTest, DeviceFieldsMatchUploadedFields) {
     vk::VulkanDeformer uploaded(ctx_, mesh.view(), settings);
     vk::VulkanDeformer from_device(ctx_, mesh.view(), settings);
 
-    const VkDevice device = ctx_->device();
     const VkDeviceSize temperature_offset = 4, rate_offset = 4 + 4 * mesh.positions.size() + 8;
-    const VkDeviceSize bytes = rate_offset + 4 * mesh.positions.size();
-    VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
-    info.size = bytes;
-    info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
-    VkBuffer buffer;
-    ASSERT_EQ(vkCreateBuffer(device, &info, nullptr, &buffer), VK_SUCCESS);
-    VkMemoryRequirements req;
-    vkGetBufferMemoryRequirements(device, buffer, &req);
-    VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-    alloc.allocationSize = req.size;
-    alloc.memoryTypeIndex = ctx_->find_memory_type(
-        req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
-    VkDeviceMemory memory;
-    ASSERT_EQ(vkAllocateMemory(device, &alloc, nullptr, &memory), VK_SUCCESS);
-    ASSERT_EQ(vkBindBufferMemory(device, buffer, memory, 0), VK_SUCCESS);
-    char* mapped = nullptr;
-    ASSERT_EQ(vkMapMemory(device, memory, 0, VK_WHOLE_SIZE, 0, reinterpret_cast<void**>(&mapped)), VK_SUCCESS);
+    TestBuffer fields(*ctx_, rate_offset + 4 * mesh.positions.size(),
+                      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    unsigned char* mapped = fields.mapped;
+    const VkBuffer buffer = fields.buffer;
 
     vk::DeviceFields df;
     df.temperature = buffer;
@@ -112,9 +103,36 @@ TEST_F(VulkanDeformerTest, DeviceFieldsMatchUploadedFields) {
     vk::DeviceFields missing = df;
     missing.pyrolysis_rate = VK_NULL_HANDLE;
     EXPECT_THROW(from_device.set_device_fields(missing), Error);
+}
 
-    vkDestroyBuffer(device, buffer, nullptr);
-    vkFreeMemory(device, memory, nullptr);
+// Positions only, tightly packed in the caller's buffer: the same positions as the internal
+// output, nothing written past them, and no normals read back.
+TEST_F(VulkanDeformerTest, PositionsOnlyOutput) {
+    const Mesh mesh = make_matchstick(800);
+    vk::VulkanDeformer internal(ctx_, mesh.view(), match_settings());
+    vk::VulkanDeformer packed(ctx_, mesh.view(), match_settings());
+    const VkDeviceSize bytes = 12 * mesh.positions.size();
+    TestBuffer out(*ctx_, bytes + 16,
+                   VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
+    std::memset(out.mapped, 0x5A, bytes + 16);
+    vk::VertexBufferTarget t;
+    t.buffer = out.buffer;
+    t.size = bytes;
+    t.stride = 12;
+    t.write_normals = false;
+    packed.set_output(t);
+    for (int step = 0; step < 2; ++step) {
+        const Fields f = burn_fields(mesh.positions, up, step, 4u);
+        internal.step(f.view(), 0.1f);
+        packed.step(f.view(), 0.1f);
+    }
+    StageData a, b;
+    internal.read_stages(a);
+    packed.read_stages(b);
+    EXPECT_TRUE(same_bits(a.positions, b.positions));
+    EXPECT_TRUE(b.normals.empty());
+    for (int i = 0; i < 16; ++i)
+        EXPECT_EQ(out.mapped[bytes + i], 0x5A) << "byte " << i << " past the end";
 }
 
 // Bad input throws simffd::Error naming the problem, and leaves the deformer usable.
@@ -151,8 +169,9 @@ TEST_F(VulkanDeformerTest, RejectsBadInputAndStaysUsable) {
     EXPECT_NE(message_of([&] { gpu.set_output(t); }).find("VK_NULL_HANDLE"), std::string::npos);
     vkDestroyBuffer(ctx_->device(), buffer, nullptr);
 
-    EXPECT_NE(message_of([&] { ctx_->submit_and_wait([&](VkCommandBuffer c) { gpu.record(c, 0.1f); }); })
-                  .find("no fields"),
+    EXPECT_NE(message_of([&] {
+                  ctx_->submit_and_wait([&](VkCommandBuffer c) { gpu.record(c, 0.1f); });
+              }).find("no fields"),
               std::string::npos);
     const Fields f = burn_fields(mesh.positions, up, 0, 1u);
     FieldsView wrong = f.view();
@@ -165,13 +184,15 @@ TEST_F(VulkanDeformerTest, RejectsBadInputAndStaysUsable) {
     // and descriptor pools exist: nothing may leak, which teardown validation would report).
     vk::VulkanDeformerOptions tiny;
     tiny.max_binding_bytes = 1024;
-    EXPECT_NE(message_of([&] { vk::VulkanDeformer(ctx_, mesh.view(), match_settings(), tiny); })
-                  .find("max_binding_bytes"),
+    EXPECT_NE(message_of([&] {
+                  vk::VulkanDeformer(ctx_, mesh.view(), match_settings(), tiny);
+              }).find("max_binding_bytes"),
               std::string::npos);
     const Mesh bigger = make_matchstick(4000);
     tiny.max_binding_bytes = 8192;
-    EXPECT_NE(message_of([&] { vk::VulkanDeformer(ctx_, bigger.view(), match_settings(), tiny); })
-                  .find("field array"),
+    EXPECT_NE(message_of([&] {
+                  vk::VulkanDeformer(ctx_, bigger.view(), match_settings(), tiny);
+              }).find("field array"),
               std::string::npos);
 
     // Still works after all that.
@@ -194,7 +215,8 @@ TEST_F(VulkanDeformerTest, ReportsStageTimings) {
     EXPECT_GT(t.total_ms, 0.0);
     EXPECT_GE(t.total_ms + 1e-9, t.average_ms + t.deform_ms + t.relax_ms + t.apply_ms - 1e-6);
     std::printf("%s: average %.3f deform %.3f relax %.3f apply %.3f total %.3f ms\n",
-                ctx_->device_name().c_str(), t.average_ms, t.deform_ms, t.relax_ms, t.apply_ms, t.total_ms);
+                ctx_->device_name().c_str(), t.average_ms, t.deform_ms, t.relax_ms, t.apply_ms,
+                t.total_ms);
 }
 
 }  // namespace
@@ -214,13 +236,15 @@ TEST_F(VulkanDeformerTest, StageHashForThreadCountComparison) {
     s.sheet.cells_y = 9;
     vk::VulkanDeformer gpu(ctx_, mesh.view(), s);
     auto side = [](glm::vec3 p) { return p.z > 0.0f ? 0.5f + 0.1f * p.x : -0.5f; };
-    for (int step = 0; step < 4; ++step) gpu.step(burn_fields(mesh.positions, side, step, 8u).view(), 0.1f);
+    for (int step = 0; step < 4; ++step)
+        gpu.step(burn_fields(mesh.positions, side, step, 8u).view(), 0.1f);
     StageData g;
     gpu.read_stages(g);
     std::uint64_t hash = 1469598103934665603ull;
     auto add = [&](const auto& v) {
         const auto* bytes = reinterpret_cast<const unsigned char*>(v.data());
-        for (std::size_t i = 0; i < v.size() * sizeof(v[0]); ++i) hash = (hash ^ bytes[i]) * 1099511628211ull;
+        for (std::size_t i = 0; i < v.size() * sizeof(v[0]); ++i)
+            hash = (hash ^ bytes[i]) * 1099511628211ull;
     };
     add(g.face_values);
     add(g.drive);

@@ -71,8 +71,9 @@ bool has_layer(const char* name) {
     vkEnumerateInstanceLayerProperties(&count, nullptr);
     std::vector<VkLayerProperties> layers(count);
     vkEnumerateInstanceLayerProperties(&count, layers.data());
-    return std::any_of(layers.begin(), layers.end(),
-                       [&](const VkLayerProperties& l) { return std::strcmp(l.layerName, name) == 0; });
+    return std::any_of(layers.begin(), layers.end(), [&](const VkLayerProperties& l) {
+        return std::strcmp(l.layerName, name) == 0;
+    });
 }
 
 bool has_instance_extension(const char* layer, const char* name) {
@@ -111,7 +112,8 @@ VKAPI_ATTR VkBool32 VKAPI_CALL on_debug_message(VkDebugUtilsMessageSeverityFlagB
 }
 
 VkDebugUtilsMessengerCreateInfoEXT messenger_info(Context::Impl* impl) {
-    VkDebugUtilsMessengerCreateInfoEXT info{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+    VkDebugUtilsMessengerCreateInfoEXT info{
+        VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
     info.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
                            VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
     info.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
@@ -154,7 +156,8 @@ std::string hex(std::uint32_t value) {
 }
 
 bool is_index(const std::string& s) {
-    return !s.empty() && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
+    return !s.empty() &&
+           std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
 }
 
 struct Candidate {
@@ -166,7 +169,8 @@ struct Candidate {
 Candidate pick_physical_device(VkInstance instance, std::string filter) {
     if (const char* env = std::getenv("SIMFFD_DEVICE"); env && *env) filter = env;
     std::uint32_t count = 0;
-    detail::check(vkEnumeratePhysicalDevices(instance, &count, nullptr), "vkEnumeratePhysicalDevices");
+    detail::check(vkEnumeratePhysicalDevices(instance, &count, nullptr),
+                  "vkEnumeratePhysicalDevices");
     std::vector<VkPhysicalDevice> devices(count);
     detail::check(vkEnumeratePhysicalDevices(instance, &count, devices.data()),
                   "vkEnumeratePhysicalDevices");
@@ -185,20 +189,23 @@ Candidate pick_physical_device(VkInstance instance, std::string filter) {
             continue;
         }
         if (!filter.empty()) {
-            const bool match = is_index(filter) ? std::to_string(i) == filter
-                                                : std::strstr(c.properties.deviceName, filter.c_str()) != nullptr;
+            const bool match =
+                is_index(filter) ? std::to_string(i) == filter
+                                 : std::strstr(c.properties.deviceName, filter.c_str()) != nullptr;
             if (!match) continue;
         }
         usable.push_back(c);
     }
     for (const Candidate& c : usable)
-        if (!best || device_type_rank(c.properties.deviceType) > device_type_rank(best->properties.deviceType))
+        if (!best || device_type_rank(c.properties.deviceType) >
+                         device_type_rank(best->properties.deviceType))
             best = &c;
     if (!best)
-        throw NoDeviceError(filter.empty()
-                                ? "simffd::vk: no usable Vulkan device; found:" + listing
-                                : "simffd::vk: no usable Vulkan device matches '" + filter +
-                                      "' (SIMFFD_DEVICE or ContextOptions::device_filter); found:" + listing);
+        throw NoDeviceError(
+            filter.empty()
+                ? "simffd::vk: no usable Vulkan device; found:" + listing
+                : "simffd::vk: no usable Vulkan device matches '" + filter +
+                      "' (SIMFFD_DEVICE or ContextOptions::device_filter); found:" + listing);
     return *best;
 }
 
@@ -241,12 +248,14 @@ void Context::Impl::finish_setup() {
     VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     pool_info.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
     pool_info.queueFamilyIndex = queue_family_index;
-    detail::check(vkCreateCommandPool(device, &pool_info, nullptr, &command_pool), "vkCreateCommandPool");
+    detail::check(vkCreateCommandPool(device, &pool_info, nullptr, &command_pool),
+                  "vkCreateCommandPool");
     VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
     alloc.commandPool = command_pool;
     alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
     alloc.commandBufferCount = 1;
-    detail::check(vkAllocateCommandBuffers(device, &alloc, &command_buffer), "vkAllocateCommandBuffers");
+    detail::check(vkAllocateCommandBuffers(device, &alloc, &command_buffer),
+                  "vkAllocateCommandBuffers");
     VkFenceCreateInfo fence_info{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     detail::check(vkCreateFence(device, &fence_info, nullptr, &fence), "vkCreateFence");
 }
@@ -263,8 +272,9 @@ std::shared_ptr<Context> Context::create_headless(const ContextOptions& options)
     std::vector<const char*> layers, extensions;
     if (validation) {
         if (!has_layer(kValidationLayer))
-            throw Error("simffd::vk: validation was requested but VK_LAYER_KHRONOS_validation is "
-                        "not installed");
+            throw Error(
+                "simffd::vk: validation was requested but VK_LAYER_KHRONOS_validation is "
+                "not installed");
         layers.push_back(kValidationLayer);
         if (!has_instance_extension(nullptr, VK_EXT_DEBUG_UTILS_EXTENSION_NAME))
             throw Error("simffd::vk: validation needs VK_EXT_debug_utils, which is not available");
@@ -272,8 +282,9 @@ std::shared_ptr<Context> Context::create_headless(const ContextOptions& options)
     }
     if (options.synchronization_validation) {
         if (!has_instance_extension(kValidationLayer, VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME))
-            throw Error("simffd::vk: synchronization validation needs VK_EXT_validation_features "
-                        "from the validation layer");
+            throw Error(
+                "simffd::vk: synchronization validation needs VK_EXT_validation_features "
+                "from the validation layer");
         extensions.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
     }
     // Portability drivers (MoltenVK) are only listed when the application says it copes.
@@ -310,7 +321,8 @@ std::shared_ptr<Context> Context::create_headless(const ContextOptions& options)
     info.ppEnabledExtensionNames = extensions.data();
     const VkResult created = vkCreateInstance(&info, nullptr, &impl->instance);
     if (created == VK_ERROR_INCOMPATIBLE_DRIVER)
-        throw NoDeviceError("simffd::vk: no Vulkan driver (vkCreateInstance: VK_ERROR_INCOMPATIBLE_DRIVER)");
+        throw NoDeviceError(
+            "simffd::vk: no Vulkan driver (vkCreateInstance: VK_ERROR_INCOMPATIBLE_DRIVER)");
     detail::check(created, "vkCreateInstance");
 
     if (validation) {
@@ -349,7 +361,8 @@ std::shared_ptr<Context> Context::create_headless(const ContextOptions& options)
     device_info.pQueueCreateInfos = &queue_info;
     device_info.enabledExtensionCount = std::uint32_t(device_extensions.size());
     device_info.ppEnabledExtensionNames = device_extensions.data();
-    detail::check(vkCreateDevice(chosen.device, &device_info, nullptr, &impl->device), "vkCreateDevice");
+    detail::check(vkCreateDevice(chosen.device, &device_info, nullptr, &impl->device),
+                  "vkCreateDevice");
     vkGetDeviceQueue(impl->device, impl->queue_family_index, 0, &impl->queue);
     impl->finish_setup();
     return std::shared_ptr<Context>(new Context(std::move(impl)));
@@ -357,8 +370,9 @@ std::shared_ptr<Context> Context::create_headless(const ContextOptions& options)
 
 std::shared_ptr<Context> Context::wrap(const ExternalDevice& external) {
     if (!external.instance || !external.physical_device || !external.device || !external.queue)
-        throw Error("simffd::vk: Context::wrap needs the instance, physical device, device and "
-                    "queue (one of them is VK_NULL_HANDLE)");
+        throw Error(
+            "simffd::vk: Context::wrap needs the instance, physical device, device and "
+            "queue (one of them is VK_NULL_HANDLE)");
     auto impl = std::make_unique<Impl>();
     impl->instance = external.instance;
     impl->physical_device = external.physical_device;
@@ -369,17 +383,36 @@ std::shared_ptr<Context> Context::wrap(const ExternalDevice& external) {
     return std::shared_ptr<Context>(new Context(std::move(impl)));
 }
 
-VkInstance Context::instance() const { return impl_->instance; }
-VkPhysicalDevice Context::physical_device() const { return impl_->physical_device; }
-VkDevice Context::device() const { return impl_->device; }
-VkQueue Context::queue() const { return impl_->queue; }
-std::uint32_t Context::queue_family_index() const { return impl_->queue_family_index; }
-const VkPhysicalDeviceProperties& Context::properties() const { return impl_->properties; }
-std::string Context::device_name() const { return impl_->properties.deviceName; }
-std::uint32_t Context::timestamp_valid_bits() const { return impl_->timestamp_valid_bits; }
-std::size_t Context::validation_message_count() const { return impl_->validation_messages.load(); }
+VkInstance Context::instance() const {
+    return impl_->instance;
+}
+VkPhysicalDevice Context::physical_device() const {
+    return impl_->physical_device;
+}
+VkDevice Context::device() const {
+    return impl_->device;
+}
+VkQueue Context::queue() const {
+    return impl_->queue;
+}
+std::uint32_t Context::queue_family_index() const {
+    return impl_->queue_family_index;
+}
+const VkPhysicalDeviceProperties& Context::properties() const {
+    return impl_->properties;
+}
+std::string Context::device_name() const {
+    return impl_->properties.deviceName;
+}
+std::uint32_t Context::timestamp_valid_bits() const {
+    return impl_->timestamp_valid_bits;
+}
+std::size_t Context::validation_message_count() const {
+    return impl_->validation_messages.load();
+}
 
-std::uint32_t Context::find_memory_type(std::uint32_t type_bits, VkMemoryPropertyFlags flags) const {
+std::uint32_t Context::find_memory_type(std::uint32_t type_bits,
+                                        VkMemoryPropertyFlags flags) const {
     const VkPhysicalDeviceMemoryProperties& m = impl_->memory_properties;
     for (std::uint32_t i = 0; i < m.memoryTypeCount; ++i)
         if ((type_bits & (1u << i)) && (m.memoryTypes[i].propertyFlags & flags) == flags) return i;

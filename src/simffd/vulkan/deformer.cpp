@@ -42,7 +42,7 @@ namespace {
 
 constexpr VkDeviceSize kChunkGranule = 256;
 constexpr VkDeviceSize kRestVertexBytes = 6 * sizeof(float);  // position, normal
-constexpr VkDeviceSize kBinEntryBytes = sizeof(glm::uvec4);    // triangle, v0, v1, v2
+constexpr VkDeviceSize kBinEntryBytes = sizeof(glm::uvec4);   // triangle, v0, v1, v2
 // Timestamps: before averaging, after averaging, after drive+lattice, after relax+stats,
 // after apply.
 constexpr std::uint32_t kTimestampCount = 5;
@@ -73,9 +73,13 @@ VkDeviceSize align_up(VkDeviceSize value, VkDeviceSize alignment) {
     return (value + alignment - 1) / alignment * alignment;
 }
 
-BufferRange whole(const Buffer& b) { return {b.handle(), 0, VK_WHOLE_SIZE}; }
+BufferRange whole(const Buffer& b) {
+    return {b.handle(), 0, VK_WHOLE_SIZE};
+}
 
-glm::vec4 v4(glm::vec3 v) { return glm::vec4(v, 0.0f); }
+glm::vec4 v4(glm::vec3 v) {
+    return glm::vec4(v, 0.0f);
+}
 
 // A descriptor pool sized for `sets` sets of kernels with up to `storage_per_set` storage
 // buffers each (and one uniform buffer).
@@ -147,18 +151,23 @@ gpu::GpuParams make_params(const Binding& b, const DeformerSettings& s) {
     p.lattice_y = v4(l.frame.y);
     p.lattice_z = v4(l.frame.z);
     p.lattice_cell_size = v4(l.cell_size());
-    p.lattice_cells = glm::ivec4(l.cells, match ? gpu::SIMFFD_MODEL_MATCH : gpu::SIMFFD_MODEL_SHEET);
+    p.lattice_cells =
+        glm::ivec4(l.cells, match ? gpu::SIMFFD_MODEL_MATCH : gpu::SIMFFD_MODEL_SHEET);
     p.object_to_world = s.object_to_world;
     // As apply_deformation: the inverse transpose of the upper 3×3.
     p.normal_to_world = glm::mat4(glm::transpose(glm::inverse(glm::mat3(s.object_to_world))));
     if (match)
-        p.drive = {s.match.alpha, s.match.beta, s.match.temperature_threshold, s.match.pyrolysis_threshold};
+        p.drive = {s.match.alpha, s.match.beta, s.match.temperature_threshold,
+                   s.match.pyrolysis_threshold};
     else
-        p.drive = {s.sheet.alpha, s.sheet.beta, s.sheet.temperature_threshold, s.sheet.pyrolysis_threshold};
+        p.drive = {s.sheet.alpha, s.sheet.beta, s.sheet.temperature_threshold,
+                   s.sheet.pyrolysis_threshold};
     p.accumulate = {match ? s.match.max_angle : s.sheet.max_fold,
-                    (match ? s.match.instantaneous : s.sheet.instantaneous) ? 1.0f : 0.0f, 0.0f, 0.0f};
+                    (match ? s.match.instantaneous : s.sheet.instantaneous) ? 1.0f : 0.0f, 0.0f,
+                    0.0f};
     p.sheet_shape = {s.sheet.lift, s.sheet.pull, s.sheet.falloff, 0.0f};
-    p.sheet_policy = {std::uint32_t(s.sheet.window), std::uint32_t(s.sheet.axis_policy), s.sheet.seed, 0u};
+    p.sheet_policy = {std::uint32_t(s.sheet.window), std::uint32_t(s.sheet.axis_policy),
+                      s.sheet.seed, 0u};
     p.match_chain = {match ? anchor_slice(l, s.match.anchor) : 0, 0, 0, 0};
     p.relax = {s.relax.tau, s.relax.omega, 0.0f, 0.0f};
     return p;
@@ -180,7 +189,7 @@ struct VulkanDeformer::Impl {
     Binding binding;
     std::size_t vertex_count = 0;
     std::size_t triangle_count = 0;
-    VkDeviceSize max_binding = 0;     // bytes of the largest binding simffd makes
+    VkDeviceSize max_binding = 0;       // bytes of the largest binding simffd makes
     VkDeviceSize offset_alignment = 0;  // minStorageBufferOffsetAlignment
 
     // Kernels, created once.
@@ -202,8 +211,8 @@ struct VulkanDeformer::Impl {
 
     // What the per-chunk sets bind, and where the fields come from.
     VertexBufferTarget target;
-    bool fields_on_host = true;       // false after set_device_fields()
-    bool fields_ready = false;        // some fields were given
+    bool fields_on_host = true;                    // false after set_device_fields()
+    bool fields_ready = false;                     // some fields were given
     FieldDomain domain = FieldDomain::per_vertex;  // of the fields in use
     DeviceFields device_fields;
 
@@ -225,7 +234,7 @@ struct VulkanDeformer::Impl {
     ~Impl();
 
     const Buffer& relaxed_result() const { return relaxed[(settings.relax.iterations - 1) % 2]; }
-    MeshView counts_view() const;  // a view with only the counts, for validate_fields
+    MeshView counts_view() const;      // a view with only the counts, for validate_fields
     std::size_t field_count() const {  // values per field array in the current domain
         return domain == FieldDomain::per_triangle ? triangle_count : vertex_count;
     }
@@ -271,7 +280,8 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     device = ctx->device();
     const VkPhysicalDeviceLimits& limits = ctx->properties().limits;
     max_binding = limits.maxStorageBufferRange;
-    if (options.max_binding_bytes > 0) max_binding = std::min(max_binding, options.max_binding_bytes);
+    if (options.max_binding_bytes > 0)
+        max_binding = std::min(max_binding, options.max_binding_bytes);
     offset_alignment = std::max<VkDeviceSize>(limits.minStorageBufferOffsetAlignment, 4);
     if (options.workgroup_size < 1 || options.workgroup_size > limits.maxComputeWorkGroupSize[0] ||
         options.workgroup_size > limits.maxComputeWorkGroupInvocations)
@@ -293,7 +303,8 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     // Whole-bound buffers must each fit one binding (the field arrays are checked when
     // bound, for their domain); the chunked ones are split below.
     const std::size_t largest_field = std::max(vertex_count, triangle_count);
-    check_binding_size(binding.springs.neighbours.size() * sizeof(std::uint32_t), "the spring adjacency");
+    check_binding_size(binding.springs.neighbours.size() * sizeof(std::uint32_t),
+                       "the spring adjacency");
     check_binding_size(binding.springs.edges.size() * sizeof(glm::uvec2), "the spring list");
     check_binding_size(std::max(lattice_vertices * sizeof(glm::vec4), faces * sizeof(glm::vec4)),
                        "the lattice");
@@ -310,10 +321,12 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     std::vector<glm::uvec4> host_entries(entries);
     for (std::size_t e = 0; e < entries; ++e) {
         const std::uint32_t t = binding.faces.triangles[e];
-        host_entries[e] = {t, rest.indices[3 * t], rest.indices[3 * t + 1], rest.indices[3 * t + 2]};
+        host_entries[e] = {t, rest.indices[3 * t], rest.indices[3 * t + 1],
+                           rest.indices[3 * t + 2]};
     }
     std::vector<glm::vec4> host_rest_lattice(lattice_vertices);
-    for (std::size_t v = 0; v < lattice_vertices; ++v) host_rest_lattice[v] = v4(binding.rest_lattice[v]);
+    for (std::size_t v = 0; v < lattice_vertices; ++v)
+        host_rest_lattice[v] = v4(binding.rest_lattice[v]);
     const std::vector<glm::vec4> host_pivots = lattice_pivots(l, binding.model);
     std::vector<std::uint32_t> host_pinned(lattice_vertices, 0);
     for (std::size_t v = 0; v < binding.pinned.size(); ++v) host_pinned[v] = binding.pinned[v];
@@ -326,7 +339,9 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     auto bytes = [](const auto& vec) { return VkDeviceSize(vec.size() * sizeof(vec[0])); };
 
     const Context& c = *ctx;
-    params = Buffer(c, sizeof host_params, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::device);
+    params = Buffer(c, sizeof host_params,
+                    VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                    MemoryUse::device);
     face_offsets = Buffer(c, bytes(binding.faces.offsets), kStorage, MemoryUse::device);
     bin_entries = Buffer(c, bytes(host_entries), kStorage, MemoryUse::device);
     bin_areas = Buffer(c, bytes(binding.faces.areas), kStorage, MemoryUse::device);
@@ -347,9 +362,11 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     relaxed[0] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
     relaxed[1] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
     pyrolysis_offset = align_up(largest_field * sizeof(float), kChunkGranule);
-    field_staging = Buffer(c, 2 * pyrolysis_offset, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
+    field_staging =
+        Buffer(c, 2 * pyrolysis_offset, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
     fields = Buffer(c, 2 * pyrolysis_offset, kStorage, MemoryUse::device);
-    stats = Buffer(c, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::readback);
+    stats =
+        Buffer(c, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::readback);
     internal_output = Buffer(c, vertex_count * 24, kStorage, MemoryUse::device);
 
     const Upload uploads[] = {
@@ -391,12 +408,17 @@ VulkanDeformer::Impl::~Impl() {
 void VulkanDeformer::Impl::create_kernels(std::uint32_t wg) {
     using namespace gpu;
     auto make = [&](std::span<const std::uint32_t> spirv, std::uint32_t storage, std::uint32_t push,
-                    const char* name) { return std::make_unique<Kernel>(*ctx, spirv, storage, push, wg, name); };
-    average_kernel = make(simffd_spv_average, SIMFFD_AVERAGE_FACE_VALUES, sizeof(AveragePush), "average");
+                    const char* name) {
+        return std::make_unique<Kernel>(*ctx, spirv, storage, push, wg, name);
+    };
+    average_kernel =
+        make(simffd_spv_average, SIMFFD_AVERAGE_FACE_VALUES, sizeof(AveragePush), "average");
     drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
     lattice_kernel = binding.model == Model::match
-                         ? make(simffd_spv_match_lattice, SIMFFD_LATTICE_DEFORMED, sizeof(LatticePush), "match_lattice")
-                         : make(simffd_spv_sheet_lattice, SIMFFD_LATTICE_DEFORMED, sizeof(LatticePush), "sheet_lattice");
+                         ? make(simffd_spv_match_lattice, SIMFFD_LATTICE_DEFORMED,
+                                sizeof(LatticePush), "match_lattice")
+                         : make(simffd_spv_sheet_lattice, SIMFFD_LATTICE_DEFORMED,
+                                sizeof(LatticePush), "sheet_lattice");
     relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_OUT, sizeof(RelaxPush), "relax");
     stats_kernel = make(simffd_spv_stats, SIMFFD_STATS_RESULT, sizeof(StatsPush), "stats");
     apply_kernel = make(simffd_spv_apply, SIMFFD_APPLY_OUTPUT, sizeof(ApplyPush), "apply");
@@ -441,15 +463,19 @@ void VulkanDeformer::Impl::build_static_sets() {
     const Buffer* outs[3] = {&relaxed[0], &relaxed[1], &relaxed[0]};
     for (int s = 0; s < 3; ++s) {
         relax_sets[s] = allocate_set(device, static_pool, *relax_kernel);
-        const BufferRange relax_bindings[] = {whole(spring_offsets), whole(spring_neighbours),
-                                              whole(spring_rest_lengths), whole(pinned),
-                                              whole(*ins[s]), whole(*outs[s])};
+        const BufferRange relax_bindings[] = {
+            whole(spring_offsets), whole(spring_neighbours), whole(spring_rest_lengths),
+            whole(pinned),         whole(*ins[s]),           whole(*outs[s])};
         detail::write_set(device, relax_sets[s], p, relax_bindings);
     }
 
     stats_set = allocate_set(device, static_pool, *stats_kernel);
-    const BufferRange stats_bindings[] = {whole(edges), whole(edge_rest_lengths), whole(rest_lattice),
-                                          whole(lattice_deformed), whole(relaxed_result()), whole(stats)};
+    const BufferRange stats_bindings[] = {whole(edges),
+                                          whole(edge_rest_lengths),
+                                          whole(rest_lattice),
+                                          whole(lattice_deformed),
+                                          whole(relaxed_result()),
+                                          whole(stats)};
     detail::write_set(device, stats_set, p, stats_bindings);
 }
 
@@ -467,14 +493,15 @@ void VulkanDeformer::Impl::build_average_sets() {
         const VkDeviceSize range = offset - start + std::max<VkDeviceSize>(field_bytes, 4);
         check_binding_size(range, per_triangle ? "a field array (one float per triangle)"
                                                : "a field array (one float per vertex)");
-        return FieldBinding{{buffer, start, range}, std::uint32_t((offset - start) / sizeof(float))};
+        return FieldBinding{{buffer, start, range},
+                            std::uint32_t((offset - start) / sizeof(float))};
     };
-    const FieldBinding temperature = fields_on_host
-                                         ? bind_field(fields.handle(), 0)
-                                         : bind_field(device_fields.temperature, device_fields.temperature_offset);
-    const FieldBinding pyrolysis = fields_on_host
-                                       ? bind_field(fields.handle(), pyrolysis_offset)
-                                       : bind_field(device_fields.pyrolysis_rate, device_fields.pyrolysis_rate_offset);
+    const FieldBinding temperature =
+        fields_on_host ? bind_field(fields.handle(), 0)
+                       : bind_field(device_fields.temperature, device_fields.temperature_offset);
+    const FieldBinding pyrolysis = fields_on_host ? bind_field(fields.handle(), pyrolysis_offset)
+                                                  : bind_field(device_fields.pyrolysis_rate,
+                                                               device_fields.pyrolysis_rate_offset);
 
     DescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()), 6);
     std::vector<VkDescriptorSet> sets;
@@ -483,7 +510,8 @@ void VulkanDeformer::Impl::build_average_sets() {
         for (std::size_t c = 0; c < bin_chunks.size(); ++c) {
             const Chunk& chunk = bin_chunks[c];
             VkDescriptorSet set = allocate_set(device, pool, *average_kernel);
-            const VkDeviceSize n = std::max<VkDeviceSize>(chunk.count, 1);  // empty tables bind one element
+            const VkDeviceSize n =
+                std::max<VkDeviceSize>(chunk.count, 1);  // empty tables bind one element
             const BufferRange bindings[] = {
                 whole(face_offsets),
                 {bin_entries.handle(), chunk.first * kBinEntryBytes, n * kBinEntryBytes},
@@ -512,8 +540,8 @@ void VulkanDeformer::Impl::build_average_sets() {
 
 void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested) {
     const VertexBufferTarget t = effective_target(requested);
-    const VkDeviceSize extent = std::max<VkDeviceSize>(t.position_offset + 12,
-                                                       t.write_normals ? t.normal_offset + 12 : 0);
+    const VkDeviceSize extent =
+        std::max<VkDeviceSize>(t.position_offset + 12, t.write_normals ? t.normal_offset + 12 : 0);
     // Vertices per chunk: the rest vertices and the chunk's output range each fit a binding
     // (the output range may start up to offset_alignment − 4 bytes early).
     const VkDeviceSize by_rest = max_binding / kRestVertexBytes;
@@ -534,12 +562,14 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
         for (const Chunk& chunk : chunks) {
             const VkDeviceSize begin = t.offset + VkDeviceSize(chunk.first) * t.stride;
             const VkDeviceSize start = align_down(begin, offset_alignment);
-            const VkDeviceSize range = begin - start + VkDeviceSize(chunk.count - 1) * t.stride + extent;
+            const VkDeviceSize range =
+                begin - start + VkDeviceSize(chunk.count - 1) * t.stride + extent;
             VkDescriptorSet set = allocate_set(device, pool, *apply_kernel);
-            const BufferRange bindings[] = {
-                whole(rest_lattice), whole(relaxed_result()),
-                {rest_vertices.handle(), chunk.first * kRestVertexBytes, chunk.count * kRestVertexBytes},
-                {t.buffer, start, range}};
+            const BufferRange bindings[] = {whole(rest_lattice),
+                                            whole(relaxed_result()),
+                                            {rest_vertices.handle(), chunk.first * kRestVertexBytes,
+                                             chunk.count * kRestVertexBytes},
+                                            {t.buffer, start, range}};
             detail::write_set(device, set, whole(params), bindings);
             gpu::ApplyPush push{};
             push.vertex_count = chunk.count;
@@ -579,8 +609,9 @@ void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
 void VulkanDeformer::Impl::read_timings() {
     if (!timestamps.get()) return;
     std::array<std::uint64_t, kTimestampCount> ticks{};
-    detail::check(vkGetQueryPoolResults(device, timestamps.get(), 0, kTimestampCount, sizeof ticks, ticks.data(),
-                                        sizeof(std::uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+    detail::check(vkGetQueryPoolResults(device, timestamps.get(), 0, kTimestampCount, sizeof ticks,
+                                        ticks.data(), sizeof(std::uint64_t),
+                                        VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
                   "vkGetQueryPoolResults");
     const std::uint32_t bits = ctx->timestamp_valid_bits();
     const std::uint64_t mask = bits >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << bits) - 1;
@@ -590,7 +621,8 @@ void VulkanDeformer::Impl::read_timings() {
 }
 
 VulkanDeformer::VulkanDeformer(std::shared_ptr<Context> context, const MeshView& mesh,
-                               const DeformerSettings& settings, const VulkanDeformerOptions& options)
+                               const DeformerSettings& settings,
+                               const VulkanDeformerOptions& options)
     : impl_(std::make_unique<Impl>(std::move(context), mesh, settings, options)) {
     reset();
 }
@@ -601,7 +633,8 @@ void VulkanDeformer::set_output(const VertexBufferTarget& t) {
     const std::string where = "VulkanDeformer::set_output: ";
     if (!t.buffer) throw Error(where + "buffer is VK_NULL_HANDLE");
     if (t.stride < 12 || t.stride % 4)
-        throw Error(where + "stride " + std::to_string(t.stride) + " must be >= 12 and a multiple of 4");
+        throw Error(where + "stride " + std::to_string(t.stride) +
+                    " must be >= 12 and a multiple of 4");
     if (t.offset % 4 || t.position_offset % 4 || t.normal_offset % 4)
         throw Error(where + "offset, position_offset and normal_offset must be multiples of 4");
     if (t.position_offset + 12 > t.stride)
@@ -612,16 +645,17 @@ void VulkanDeformer::set_output(const VertexBufferTarget& t) {
             throw Error(where + "normal_offset " + std::to_string(t.normal_offset) +
                         " + 12 bytes exceeds the stride " + std::to_string(t.stride));
         if (t.normal_offset < t.position_offset + 12 && t.position_offset < t.normal_offset + 12)
-            throw Error(where + "position (at " + std::to_string(t.position_offset) + ") and normal (at " +
-                        std::to_string(t.normal_offset) + ") overlap");
+            throw Error(where + "position (at " + std::to_string(t.position_offset) +
+                        ") and normal (at " + std::to_string(t.normal_offset) + ") overlap");
     }
-    const VkDeviceSize extent = std::max<VkDeviceSize>(t.position_offset + 12,
-                                                       t.write_normals ? t.normal_offset + 12 : 0);
+    const VkDeviceSize extent =
+        std::max<VkDeviceSize>(t.position_offset + 12, t.write_normals ? t.normal_offset + 12 : 0);
     const VkDeviceSize needed = VkDeviceSize(impl_->vertex_count - 1) * t.stride + extent;
     if (t.size < needed)
         throw Error(where + "the buffer is too small: " + std::to_string(impl_->vertex_count) +
-                    " vertices at stride " + std::to_string(t.stride) + " need " + std::to_string(needed) +
-                    " bytes from the offset, size is " + std::to_string(t.size));
+                    " vertices at stride " + std::to_string(t.stride) + " need " +
+                    std::to_string(needed) + " bytes from the offset, size is " +
+                    std::to_string(t.size));
     impl_->build_apply_sets(t);
 }
 
@@ -632,7 +666,8 @@ void VulkanDeformer::set_device_fields(const DeviceFields& f) {
     if (f.temperature_offset % 4 || f.pyrolysis_rate_offset % 4)
         throw Error(where + "offsets must be multiples of 4");
     const bool per_vertex = f.domain == FieldDomain::per_vertex;
-    const VkDeviceSize needed = (per_vertex ? impl_->vertex_count : impl_->triangle_count) * sizeof(float);
+    const VkDeviceSize needed =
+        (per_vertex ? impl_->vertex_count : impl_->triangle_count) * sizeof(float);
     auto check_size = [&](VkDeviceSize size, const char* name) {
         if (size != VK_WHOLE_SIZE && size < needed)
             throw Error(where + name + " holds " + std::to_string(size) + " bytes; " +
@@ -678,21 +713,24 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     if (!(std::isfinite(dt) && dt > 0.0f))
         throw Error("VulkanDeformer::record: dt must be > 0 and finite, got " + std::to_string(dt));
     if (!impl_->fields_ready)
-        throw Error("VulkanDeformer::record: no fields yet (call upload_fields or set_device_fields)");
+        throw Error(
+            "VulkanDeformer::record: no fields yet (call upload_fields or set_device_fields)");
     Impl& m = *impl_;
     const Lattice& l = m.binding.lattice;
     const std::uint32_t lattice_vertices = std::uint32_t(l.vertex_count());
     const std::uint32_t cells = std::uint32_t(l.cell_count());
     auto timestamp = [&](std::uint32_t query) {
         if (m.timestamps.get())
-            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, m.timestamps.get(), query);
+            vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, m.timestamps.get(),
+                                query);
     };
 
     detail::barrier_after_everything(cmd);
     if (m.timestamps.get()) vkCmdResetQueryPool(cmd, m.timestamps.get(), 0, kTimestampCount);
     if (m.fields_on_host) {
         const VkDeviceSize bytes = m.field_count() * sizeof(float);
-        const VkBufferCopy regions[2] = {{0, 0, bytes}, {m.pyrolysis_offset, m.pyrolysis_offset, bytes}};
+        const VkBufferCopy regions[2] = {{0, 0, bytes},
+                                         {m.pyrolysis_offset, m.pyrolysis_offset, bytes}};
         vkCmdCopyBuffer(cmd, m.field_staging.handle(), m.fields.handle(), 2, regions);
     }
     vkCmdFillBuffer(cmd, m.stats.handle(), 0, VK_WHOLE_SIZE, 0);  // max stretch 0, no inverted tets
@@ -765,9 +803,9 @@ void VulkanDeformer::read_stages(StageData& out) {
     const std::size_t cells = m.binding.lattice.cell_count();
     const std::size_t lattice_vertices = m.binding.lattice.vertex_count();
     const VertexBufferTarget t = m.effective_target(m.target);
-    const VkDeviceSize output_bytes = VkDeviceSize(m.vertex_count - 1) * t.stride +
-                                      std::max<VkDeviceSize>(t.position_offset + 12,
-                                                             t.write_normals ? t.normal_offset + 12 : 0);
+    const VkDeviceSize output_bytes =
+        VkDeviceSize(m.vertex_count - 1) * t.stride +
+        std::max<VkDeviceSize>(t.position_offset + 12, t.write_normals ? t.normal_offset + 12 : 0);
     struct Read {
         VkBuffer buffer;
         VkDeviceSize offset, bytes, at;
@@ -801,7 +839,8 @@ void VulkanDeformer::read_stages(StageData& out) {
     const char* base = static_cast<const char*>(staging.mapped());
     auto vec4s_to_vec3s = [&](const Read& r, std::vector<glm::vec3>& dst) {
         dst.resize(r.bytes / sizeof(glm::vec4));
-        for (std::size_t i = 0; i < dst.size(); ++i) std::memcpy(&dst[i], base + r.at + i * sizeof(glm::vec4), 12);
+        for (std::size_t i = 0; i < dst.size(); ++i)
+            std::memcpy(&dst[i], base + r.at + i * sizeof(glm::vec4), 12);
     };
     out.face_values.resize(faces);
     std::memcpy(out.face_values.data(), base + reads[0].at, reads[0].bytes);
@@ -816,7 +855,8 @@ void VulkanDeformer::read_stages(StageData& out) {
     const char* vertices = base + reads[5].at;
     for (std::size_t v = 0; v < m.vertex_count; ++v) {
         std::memcpy(&out.positions[v], vertices + v * t.stride + t.position_offset, 12);
-        if (t.write_normals) std::memcpy(&out.normals[v], vertices + v * t.stride + t.normal_offset, 12);
+        if (t.write_normals)
+            std::memcpy(&out.normals[v], vertices + v * t.stride + t.normal_offset, 12);
     }
 }
 
@@ -829,9 +869,17 @@ StepStats VulkanDeformer::stats() const {
     return s;
 }
 
-const Binding& VulkanDeformer::binding() const { return impl_->binding; }
-StageTimings VulkanDeformer::timings() const { return impl_->last_timings; }
-std::size_t VulkanDeformer::vertex_chunk_count() const { return impl_->vertex_chunks.size(); }
-std::size_t VulkanDeformer::bin_chunk_count() const { return impl_->bin_chunks.size(); }
+const Binding& VulkanDeformer::binding() const {
+    return impl_->binding;
+}
+StageTimings VulkanDeformer::timings() const {
+    return impl_->last_timings;
+}
+std::size_t VulkanDeformer::vertex_chunk_count() const {
+    return impl_->vertex_chunks.size();
+}
+std::size_t VulkanDeformer::bin_chunk_count() const {
+    return impl_->bin_chunks.size();
+}
 
 }  // namespace simffd::vk

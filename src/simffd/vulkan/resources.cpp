@@ -20,12 +20,14 @@ Buffer::Buffer(const Context& context, VkDeviceSize size, VkBufferUsageFlags usa
         vkGetBufferMemoryRequirements(device_, buffer_, &req);
         // Preferred properties first, then the ones that are enough.
         std::vector<VkMemoryPropertyFlags> choices;
-        const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
-                                           VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+        const VkMemoryPropertyFlags host =
+            VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
         switch (use) {
             case MemoryUse::device: choices = {VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0}; break;
             case MemoryUse::upload: choices = {host}; break;
-            case MemoryUse::readback: choices = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host}; break;
+            case MemoryUse::readback:
+                choices = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host};
+                break;
         }
         std::uint32_t type = 0;
         for (std::size_t c = 0; c < choices.size(); ++c) {
@@ -50,11 +52,15 @@ Buffer::Buffer(const Context& context, VkDeviceSize size, VkBufferUsageFlags usa
     }
 }
 
-Buffer::~Buffer() { release(); }
+Buffer::~Buffer() {
+    release();
+}
 
 Buffer::Buffer(Buffer&& o) noexcept
-    : device_(o.device_), buffer_(std::exchange(o.buffer_, VK_NULL_HANDLE)),
-      memory_(std::exchange(o.memory_, VK_NULL_HANDLE)), size_(std::exchange(o.size_, 0)),
+    : device_(o.device_),
+      buffer_(std::exchange(o.buffer_, VK_NULL_HANDLE)),
+      memory_(std::exchange(o.memory_, VK_NULL_HANDLE)),
+      size_(std::exchange(o.size_, 0)),
       mapped_(std::exchange(o.mapped_, nullptr)) {}
 
 Buffer& Buffer::operator=(Buffer&& o) noexcept {
@@ -80,7 +86,9 @@ void Buffer::release() {
 Kernel::Kernel(const Context& context, std::span<const std::uint32_t> spirv,
                std::uint32_t storage_buffers, std::uint32_t push_size, std::uint32_t workgroup_size,
                const char* name)
-    : device_(context.device()), storage_buffers_(storage_buffers), push_size_(push_size),
+    : device_(context.device()),
+      storage_buffers_(storage_buffers),
+      push_size_(push_size),
       workgroup_size_(workgroup_size),
       max_groups_x_(context.properties().limits.maxComputeWorkGroupCount[0]) {
     const VkDevice device = device_;
@@ -90,12 +98,13 @@ Kernel::Kernel(const Context& context, std::span<const std::uint32_t> spirv,
         std::vector<VkDescriptorSetLayoutBinding> bindings(storage_buffers + 1);
         for (std::uint32_t b = 0; b <= storage_buffers; ++b) {
             bindings[b].binding = b;
-            bindings[b].descriptorType = b == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER
-                                                : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+            bindings[b].descriptorType =
+                b == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
             bindings[b].descriptorCount = 1;
             bindings[b].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
         }
-        VkDescriptorSetLayoutCreateInfo set_info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+        VkDescriptorSetLayoutCreateInfo set_info{
+            VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
         set_info.bindingCount = std::uint32_t(bindings.size());
         set_info.pBindings = bindings.data();
         check(vkCreateDescriptorSetLayout(device, &set_info, nullptr, &set_layout_),
@@ -135,7 +144,9 @@ Kernel::Kernel(const Context& context, std::span<const std::uint32_t> spirv,
     }
 }
 
-Kernel::~Kernel() { destroy(); }
+Kernel::~Kernel() {
+    destroy();
+}
 
 void Kernel::destroy() {
     if (pipeline_) vkDestroyPipeline(device_, pipeline_, nullptr);
@@ -155,7 +166,8 @@ void Kernel::dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push
     const std::uint32_t rows = (groups + max_groups_x_ - 1) / max_groups_x_;
     const std::uint32_t per_row = (groups + rows - 1) / rows;
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_);
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_layout_, 0, 1, &set, 0, nullptr);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_layout_, 0, 1, &set, 0,
+                            nullptr);
     vkCmdPushConstants(cmd, pipeline_layout_, VK_SHADER_STAGE_COMPUTE_BIT, 0, push_size_, push);
     vkCmdDispatch(cmd, per_row, rows, 1);
 }
@@ -172,8 +184,8 @@ void write_set(VkDevice device, VkDescriptorSet set, BufferRange params,
         writes[b].dstSet = set;
         writes[b].dstBinding = std::uint32_t(b);
         writes[b].descriptorCount = 1;
-        writes[b].descriptorType = b == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER
-                                          : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        writes[b].descriptorType =
+            b == 0 ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
         writes[b].pBufferInfo = &infos[b];
     }
     vkUpdateDescriptorSets(device, std::uint32_t(writes.size()), writes.data(), 0, nullptr);
@@ -190,11 +202,12 @@ void memory_barrier(VkCommandBuffer cmd, VkPipelineStageFlags src_stage, VkAcces
 }  // namespace
 
 void barrier_after_everything(VkCommandBuffer cmd) {
-    memory_barrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT,
-                   VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_HOST_WRITE_BIT,
-                   VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
-                   VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_UNIFORM_READ_BIT |
-                       VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT);
+    memory_barrier(
+        cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT,
+        VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_HOST_WRITE_BIT,
+        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+        VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_UNIFORM_READ_BIT |
+            VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT);
 }
 
 void barrier_compute_to_compute(VkCommandBuffer cmd) {

@@ -77,7 +77,9 @@ public:
     Owned() = default;
     Owned(VkDevice device, Handle handle) : device_(device), handle_(handle) {}
     ~Owned() { reset(); }
-    Owned(Owned&& o) noexcept : device_(o.device_), handle_(o.handle_) { o.handle_ = VK_NULL_HANDLE; }
+    Owned(Owned&& o) noexcept : device_(o.device_), handle_(o.handle_) {
+        o.handle_ = VK_NULL_HANDLE;
+    }
     Owned& operator=(Owned&& o) noexcept {
         if (this != &o) {
             reset();
