@@ -247,7 +247,7 @@ BENCHMARK(inverse_cpu)
 // One roofline per apply size, for the exact byte count of that mesh.
 const bool kRooflinesRegistered = [] {
     for (long v : kVertexCounts) {
-        const long bytes = long(apply_bytes(make_matchstick(std::size_t(v)).positions.size()));
+        const long bytes = long(apply_bytes(matchstick(v).positions.size()));
         for (int t : kThreads)
             benchmark::RegisterBenchmark("roofline/memcpy", roofline_memcpy)
                 ->Args({bytes, t})

@@ -79,9 +79,20 @@ void CpuDeformer::reset() {
     stages_.state.assign(cells, glm::vec2(0.0f));
     stages_.lattice_deformed = binding_.rest_lattice;
     stages_.lattice_relaxed = binding_.rest_lattice;
-    stages_.positions = rest_.positions;
-    stages_.normals = rest_.normals;
     stats_ = StepStats{};
+    apply_stage();
+}
+
+void CpuDeformer::apply_stage() {
+    stages_.positions.resize(rest_.positions.size());
+    stages_.normals.resize(rest_.positions.size());
+    VertexOutput out;
+    out.positions = &stages_.positions[0].x;
+    out.position_stride = sizeof(glm::vec3);
+    out.normals = &stages_.normals[0].x;
+    out.normal_stride = sizeof(glm::vec3);
+    apply_deformation(binding_.lattice, stages_.lattice_relaxed, rest_.view(), out,
+                      settings_.object_to_world, settings_.threads);
 }
 
 void CpuDeformer::step(const FieldsView& fields, float dt) {
@@ -120,14 +131,8 @@ void CpuDeformer::step(const FieldsView& fields, float dt) {
     stats_.max_stretch_after = max_stretch(binding_.springs, stages_.lattice_relaxed);
     stats_.inverted_tets = count_inverted_tets(lattice, stages_.lattice_relaxed);
 
-    // 5. Per-vertex tetrahedral interpolation.
-    VertexOutput out;
-    out.positions = &stages_.positions[0].x;
-    out.position_stride = sizeof(glm::vec3);
-    out.normals = &stages_.normals[0].x;
-    out.normal_stride = sizeof(glm::vec3);
-    apply_deformation(lattice, stages_.lattice_relaxed, mesh, out, settings_.object_to_world,
-                      settings_.threads);
+    // 5. Per-vertex tetrahedral interpolation (world space).
+    apply_stage();
 }
 
 }  // namespace simffd

@@ -93,6 +93,8 @@ public:
     MeshView rest_mesh() const { return rest_.view(); }
 
 private:
+    void apply_stage();
+
     DeformerSettings settings_;
     Mesh rest_;
     Binding binding_;

@@ -21,40 +21,27 @@ void validate_fields(const FieldsView& fields, const MeshView& mesh) {
 
 namespace {
 
-// One face's sum, in CSR order (simffd_face_accumulate is the sequential chain the GPU runs
-// too). Triangle values are formed a block ahead of the chain: they are independent of it,
-// so their loads and divisions overlap instead of sitting on the chain's critical path.
+// One face's sum, in CSR order: simffd_face_accumulate is the sequential chain the GPU
+// runs too. (Forming the triangle values a block ahead of the chain, with or without
+// software prefetch, and interleaving several faces were both measured slower.)
 template <bool PerVertex>
 glm::vec4 face_value(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
                      std::size_t f) {
-    constexpr std::uint32_t kBlock = 32;
-    float temperature[kBlock], rate[kBlock];
     glm::vec3 sum(0.0f);
-    for (std::uint32_t b = bins.offsets[f]; b < bins.offsets[f + 1]; b += kBlock) {
-        const std::uint32_t n = std::min(kBlock, bins.offsets[f + 1] - b);
+    for (std::uint32_t e = bins.offsets[f]; e < bins.offsets[f + 1]; ++e) {
+        const std::uint32_t t = bins.triangles[e];
+        float temperature, rate;
         if constexpr (PerVertex) {
-            // A face's triangles come in runs scattered over the index buffer, which the
-            // hardware prefetcher follows poorly: fetch the next block's indices now.
-            const std::uint32_t ahead = std::min(kBlock, bins.offsets[f + 1] - std::min(bins.offsets[f + 1], b + kBlock));
-            for (std::uint32_t e = 0; e < ahead; ++e)
-                __builtin_prefetch(mesh.indices + 3 * std::size_t(bins.triangles[b + kBlock + e]));
+            const std::uint32_t* tri = mesh.indices + 3 * std::size_t(t);
+            temperature = shared::simffd_triangle_value(fields.temperature[tri[0]], fields.temperature[tri[1]],
+                                                        fields.temperature[tri[2]]);
+            rate = shared::simffd_triangle_value(fields.pyrolysis_rate[tri[0]], fields.pyrolysis_rate[tri[1]],
+                                                 fields.pyrolysis_rate[tri[2]]);
+        } else {
+            temperature = fields.temperature[t];
+            rate = fields.pyrolysis_rate[t];
         }
-        for (std::uint32_t e = 0; e < n; ++e) {
-            const std::uint32_t t = bins.triangles[b + e];
-            if constexpr (PerVertex) {
-                const std::uint32_t* tri = mesh.indices + 3 * std::size_t(t);
-                temperature[e] = shared::simffd_triangle_value(
-                    fields.temperature[tri[0]], fields.temperature[tri[1]], fields.temperature[tri[2]]);
-                rate[e] = shared::simffd_triangle_value(fields.pyrolysis_rate[tri[0]],
-                                                        fields.pyrolysis_rate[tri[1]],
-                                                        fields.pyrolysis_rate[tri[2]]);
-            } else {
-                temperature[e] = fields.temperature[t];
-                rate[e] = fields.pyrolysis_rate[t];
-            }
-        }
-        for (std::uint32_t e = 0; e < n; ++e)
-            sum = shared::simffd_face_accumulate(sum, bins.areas[b + e], temperature[e], rate[e]);
+        sum = shared::simffd_face_accumulate(sum, bins.areas[e], temperature, rate);
     }
     return shared::simffd_face_mean(sum);
 }

@@ -57,6 +57,11 @@ std::vector<std::uint8_t> match_pinned(const Lattice& l, Anchor anchor) {
     return pinned;
 }
 
+glm::vec3 match_pivot(const Lattice& l, int k) {
+    return l.cell_center(0, 0, k) + (0.5f * float(l.cells.x - 1) * l.cell_size().x) * l.frame.x +
+           (0.5f * float(l.cells.y - 1) * l.cell_size().y) * l.frame.y;
+}
+
 void match_lattice(const Lattice& l, std::span<const glm::vec2> bend, Anchor anchor,
                    std::vector<glm::vec3>& deformed) {
     const int n = l.cells.z;
@@ -72,9 +77,7 @@ void match_lattice(const Lattice& l, std::span<const glm::vec2> bend, Anchor anc
             }
     };
     auto compose = [&](glm::mat3& A, glm::vec3& b, int cell, float sign) {
-        const glm::vec3 c = l.cell_center(0, 0, cell) +
-                            (0.5f * float(l.cells.x - 1) * l.cell_size().x) * l.frame.x +
-                            (0.5f * float(l.cells.y - 1) * l.cell_size().y) * l.frame.y;
+        const glm::vec3 c = match_pivot(l, cell);
         const glm::mat3 R = shared::simffd_rotation(sign * match_rotation_vector(l, bend[cell]));
         b = A * (c - R * c) + b;
         A = A * R;

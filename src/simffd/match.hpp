@@ -39,6 +39,9 @@ void match_drive(const Lattice& lattice, std::span<const glm::vec4> face_values,
 // ω = −θy·e_x + θx·e_y, so the part beyond the cell turns toward the hotter face.
 glm::vec3 match_rotation_vector(const Lattice& lattice, glm::vec2 bend);
 
+// The rest pivot of cell k's rotation: the centre of its cross-section, on the lattice axis.
+glm::vec3 match_pivot(const Lattice& lattice, int k);
+
 // The bent lattice: slices built outward from the anchor slice by the chain of per-cell
 // rotations about the rest cell centres (DESIGN §4). Each slice moves rigidly.
 void match_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,

@@ -132,9 +132,7 @@ std::vector<glm::vec4> lattice_pivots(const Lattice& l, Model model) {
     pivots.reserve(l.cell_count());
     if (model == Model::match) {
         for (int k = 0; k < l.cells.z; ++k)
-            pivots.push_back(v4(l.cell_center(0, 0, k) +
-                                (0.5f * float(l.cells.x - 1) * l.cell_size().x) * l.frame.x +
-                                (0.5f * float(l.cells.y - 1) * l.cell_size().y) * l.frame.y));
+            pivots.push_back(v4(match_pivot(l, k)));
     } else {
         for (int j = 0; j < l.cells.y; ++j)
             for (int i = 0; i < l.cells.x; ++i) pivots.push_back(v4(l.cell_center(i, j, 0)));
