@@ -198,6 +198,9 @@ public:
     // Statistics of the latest completed step (step() or a finished record()).
     StepStats stats() const override;
     const Binding& binding() const override;
+    // GPU times of the latest step whose submission has completed: step() waits for them;
+    // after a caller's own record() + submit they appear once that work has finished
+    // (until then the previous step's are returned). Never blocks.
     StageTimings timings() const;
 
     // How many chunks (dispatches) the apply stage and the averaging stage use.

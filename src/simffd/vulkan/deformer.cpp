@@ -254,7 +254,9 @@ struct VulkanDeformer::Impl {
 
     void record_average(VkCommandBuffer cmd) const;
     void record_apply(VkCommandBuffer cmd) const;
-    void read_timings();
+    // Reads the timestamps of the latest recorded step, if it has completed (or waits).
+    void read_timings(bool wait);
+    bool timings_pending = false;  // record() wrote timestamps not read yet
 };
 
 MeshView VulkanDeformer::Impl::counts_view() const {
@@ -604,13 +606,16 @@ void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
     }
 }
 
-void VulkanDeformer::Impl::read_timings() {
-    if (!timestamps.get()) return;
+void VulkanDeformer::Impl::read_timings(bool wait) {
+    if (!timestamps.get() || !timings_pending) return;
     std::array<std::uint64_t, kTimestampCount> ticks{};
-    detail::check(vkGetQueryPoolResults(device, timestamps.get(), 0, kTimestampCount, sizeof ticks,
-                                        ticks.data(), sizeof(std::uint64_t),
-                                        VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
-                  "vkGetQueryPoolResults");
+    // Without waiting, a step still in flight answers VK_NOT_READY: keep the last timings.
+    const VkResult result = vkGetQueryPoolResults(
+        device, timestamps.get(), 0, kTimestampCount, sizeof ticks, ticks.data(),
+        sizeof(std::uint64_t), VK_QUERY_RESULT_64_BIT | (wait ? VK_QUERY_RESULT_WAIT_BIT : 0));
+    if (result == VK_NOT_READY) return;
+    detail::check(result, "vkGetQueryPoolResults");
+    timings_pending = false;
     const std::uint32_t bits = ctx->timestamp_valid_bits();
     const std::uint64_t mask = bits >= 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << bits) - 1;
     const double ms_per_tick = double(ctx->properties().limits.timestampPeriod) * 1e-6;
@@ -762,6 +767,7 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     m.record_apply(cmd);
     timestamp(4);
     detail::barrier_compute_to_transfer_and_host(cmd);
+    m.timings_pending = m.timestamps.get() != VK_NULL_HANDLE;
 }
 
 void VulkanDeformer::step(const FieldsView& fields, float dt) {
@@ -769,7 +775,7 @@ void VulkanDeformer::step(const FieldsView& fields, float dt) {
         throw Error("step: dt must be > 0 and finite, got " + std::to_string(dt));
     upload_fields(fields);
     impl_->ctx->submit_and_wait([&](VkCommandBuffer cmd) { record(cmd, dt); });
-    impl_->read_timings();
+    impl_->read_timings(true);
 }
 
 void VulkanDeformer::reset() {
@@ -793,6 +799,7 @@ void VulkanDeformer::reset() {
     std::memcpy(&words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], &one, sizeof one);
     words[gpu::SIMFFD_STAT_INVERTED_TETS] = 0;
     m.last_timings = {};
+    m.timings_pending = false;
 }
 
 void VulkanDeformer::read_stages(StageData& out) {
@@ -871,6 +878,7 @@ const Binding& VulkanDeformer::binding() const {
     return impl_->binding;
 }
 StageTimings VulkanDeformer::timings() const {
+    impl_->read_timings(false);
     return impl_->last_timings;
 }
 std::size_t VulkanDeformer::vertex_chunk_count() const {
