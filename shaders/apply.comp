@@ -29,15 +29,9 @@ void main() {
     if (i >= pc.vertex_count) return;
     vec3 p = load_rest(6u * i);
 
-    // Lattice::to_grid, then the clamped cell and the unclamped local coordinates.
-    vec3 d = p - params.lattice_origin.xyz;
-    vec3 h = params.lattice_cell_size.xyz;
-    vec3 grid = vec3(dot(d, params.lattice_x.xyz) / h.x, dot(d, params.lattice_y.xyz) / h.y,
-                     dot(d, params.lattice_z.xyz) / h.z);
-    ivec3 cell = clamp(ivec3(floor(grid)), ivec3(0), params.lattice_cells.xyz - 1);
-    TetPick pick = simffd_pick_tet(grid - vec3(cell), (cell.x + cell.y + cell.z) & 1);
-    uvec4 v;
-    for (int a = 0; a < 4; ++a) v[a] = simffd_lattice_vertex(cell + simffd_corner_offset(pick.corners[a]));
+    SimffdRestLocation loc = simffd_locate_rest(p);
+    TetPick pick = loc.pick;
+    uvec4 v = loc.vertices;
 
     vec3 x = lattice[v.x].xyz * pick.weights.x + lattice[v.y].xyz * pick.weights.y +
              lattice[v.z].xyz * pick.weights.z + lattice[v.w].xyz * pick.weights.w;

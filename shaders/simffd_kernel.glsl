@@ -27,4 +27,29 @@ uint simffd_lattice_vertex(ivec3 v) {
     return uint(v.x + (n.x + 1) * (v.y + (n.y + 1) * v.z));
 }
 
+// Where a rest point sits in the lattice, as simffd::locate_point: the clamped cell
+// (simffd_cell_of), its tet from the clamped local coordinates (simffd_pick_tet), the
+// tet's 4 lattice vertex indices and the weights at the unclamped coordinates (affine
+// extrapolation outside the lattice, DESIGN §2). Used by apply.comp and map_forward.comp.
+struct SimffdRestLocation {
+    TetPick pick;
+    uvec4 vertices;
+};
+
+SimffdRestLocation simffd_locate_rest(vec3 p) {
+    // Lattice::to_grid.
+    vec3 d = p - params.lattice_origin.xyz;
+    vec3 h = params.lattice_cell_size.xyz;
+    vec3 grid = vec3(dot(d, params.lattice_x.xyz) / h.x, dot(d, params.lattice_y.xyz) / h.y,
+                     dot(d, params.lattice_z.xyz) / h.z);
+    ivec3 cell = simffd_cell_of(grid, params.lattice_cells.xyz);
+    // Float clamping keeps finite points in range; this keeps NaN ones' indices in range.
+    cell = clamp(cell, ivec3(0), params.lattice_cells.xyz - 1);
+    SimffdRestLocation r;
+    r.pick = simffd_pick_tet(grid - vec3(cell), (cell.x + cell.y + cell.z) & 1);
+    for (int a = 0; a < 4; ++a)
+        r.vertices[a] = simffd_lattice_vertex(cell + simffd_corner_offset(r.pick.corners[a]));
+    return r;
+}
+
 #endif

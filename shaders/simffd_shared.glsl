@@ -244,4 +244,29 @@ SIMFFD_FN vec3 simffd_relaxed_position(vec3 x_v, vec4 corrections, float omega) 
     return corrections.w > 0.0f ? x_v + vec3(corrections) * (omega / corrections.w) : x_v;
 }
 
+// The inverse map's point location (DESIGN §8), shared by simffd::InverseMap and the
+// Vulkan query kernel. Barycentric coordinates of object-space point `p` in a deformed
+// tetrahedron given by its corner 0 and the inverse of its edge matrix (D')⁻¹.
+SIMFFD_FN vec4 simffd_barycentric(mat3 inverse_edges, vec3 x0, vec3 p) {
+    vec3 l = inverse_edges * (p - x0);
+    return vec4(1.0f - l.x - l.y - l.z, l.x, l.y, l.z);
+}
+
+// Smallest component: >= 0 inside the tetrahedron, and the larger the deeper inside.
+SIMFFD_FN float simffd_min_component(vec4 w) {
+    return min(min(w.x, w.y), min(w.z, w.w));
+}
+
+// The search's choice rule: candidate (m, t) beats the best so far (best_m, best_t) when its
+// smallest barycentric is larger, ties (shared faces) going to the lower tet index. A total
+// order on finite m, so the result does not depend on the order candidates are visited in;
+// a NaN m never wins.
+SIMFFD_FN bool simffd_better_candidate(float m, uint t, float best_m, uint best_t) {
+    return m > best_m || (m == best_m && t < best_t);
+}
+
+// A point is inside the deformed lattice when its best candidate's smallest barycentric is
+// at least this (a relative tolerance; points on a shared face count as inside).
+const float SIMFFD_INSIDE_TOLERANCE = -1e-5f;
+
 #endif

@@ -60,6 +60,31 @@ const int SIMFFD_APPLY_LATTICE = 2;         // vec4 per lattice vertex: the rela
 const int SIMFFD_APPLY_REST_VERTICES = 3;   // float[6] per vertex: position, normal; chunk
 const int SIMFFD_APPLY_OUTPUT = 4;          // float words of the output buffer, chunk
 
+// map_forward.comp — arbitrary rest points → world (DESIGN §8), one chunk per dispatch.
+const int SIMFFD_FORWARD_LATTICE = 1;       // vec4 per lattice vertex: the relaxed lattice
+const int SIMFFD_FORWARD_POINTS = 2;        // float[3] per point: rest positions, chunk
+const int SIMFFD_FORWARD_OUTPUT = 3;        // float[3] per point: world positions, chunk
+
+// map_inverse.comp — world points → rest through simffd::InverseMap's tables (DESIGN §8),
+// uploaded unchanged (InverseMapTables), one chunk of points per dispatch.
+const int SIMFFD_INVERSE_GRID = 1;          // InverseGrid
+const int SIMFFD_INVERSE_TET_GEOMETRY = 2;  // vec4[4] per tet: x0, (D')⁻¹ columns 0, 1, 2
+const int SIMFFD_INVERSE_TET_VERTICES = 3;  // uvec4 per tet: lattice vertex indices
+const int SIMFFD_INVERSE_CELL_OFFSETS = 4;  // uint[grid cells + 1], CSR
+const int SIMFFD_INVERSE_CELL_TETS = 5;     // uint
+const int SIMFFD_INVERSE_REST_LATTICE = 6;  // vec4 per lattice vertex
+const int SIMFFD_INVERSE_POINTS = 7;        // float[3] per point: world positions, chunk
+const int SIMFFD_INVERSE_OUTPUT = 8;        // vec4 per point: rest position, inside (1 or 0)
+
+// The inverse map's grid, rebuilt with its tables (a storage buffer, std430; vec4/ivec4/mat4
+// only, as the parameter block).
+struct InverseGrid {
+    mat4 world_to_object;
+    vec4 grid_origin;         // xyz
+    vec4 grid_cell_size;      // xyz
+    ivec4 grid_resolution;    // xyz: cells per axis; w: number of tets
+};
+
 // Constant for a whole deformer (set once at construction), std140 uniform block.
 struct GpuParams {
     vec4 lattice_origin;      // xyz: frame origin o
@@ -118,6 +143,10 @@ struct ApplyPush {
     uint position_offset;     // words
     uint normal_offset;       // words
     uint write_normals;       // 0/1
+};
+
+struct MapPush {
+    uint point_count;         // points in this chunk
 };
 
 #endif

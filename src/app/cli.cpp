@@ -1,6 +1,8 @@
 #include "cli.hpp"
 
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -54,6 +56,16 @@ int run_cli(int argc, char** argv) {
     app.require_subcommand(1);
 
     // ---- run ----
+    // CLI::PositiveNumber lets "nan" and "inf" through.
+    const CLI::Validator finite_positive(
+        [](std::string& text) -> std::string {
+            char* end = nullptr;
+            const double v = std::strtod(text.c_str(), &end);
+            if (text.empty() || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
+                return "must be a finite positive number, got '" + text + "'";
+            return {};
+        },
+        "POSITIVE");
     CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, SCENE.json, or --mesh FILE");
     std::string target, mesh_file, model, out, backend;
     std::optional<int> frames, width, height, substeps, contact_columns, contact_frames;
@@ -65,7 +77,7 @@ int run_cli(int argc, char** argv) {
     run->add_option("--mesh", mesh_file, "Mesh file to burn (OBJ, PLY, STL, OFF, glTF, ...)");
     run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet"}));
     run->add_option("--frames", frames, "Frames to simulate and render")->check(CLI::Range(1, 100000));
-    run->add_option("--dt", dt, "Simulated seconds per frame")->check(CLI::PositiveNumber);
+    run->add_option("--dt", dt, "Simulated seconds per frame")->check(finite_positive);
     run->add_option("--substeps", substeps, "Burn + deform steps per frame")->check(CLI::Range(1, 1000));
     run->add_option("--out", out, "Output directory (default out/)");
     run->add_option("--backend", backend, "Deformer backend (default vulkan)")
@@ -74,7 +86,7 @@ int run_cli(int argc, char** argv) {
                   "Recompute every step on the CPU reference and fail if the max GPU-CPU error of any "
                   "stage exceeds the tolerance");
     run->add_option("--verify-tolerance", tolerance, "Max relative GPU-CPU error per stage (default 1e-3)")
-        ->check(CLI::PositiveNumber);
+        ->check(finite_positive);
     run->add_flag("--export-meshes", export_meshes, "Write DIR/meshes/frame_NNNN.obj");
     run->add_flag("--no-render", no_render, "No PNG frames or contact sheet (no Vulkan needed with --backend cpu)");
     run->add_option("--width", width, "Image width in pixels")->check(CLI::Range(16, 8192));
@@ -94,7 +106,9 @@ int run_cli(int argc, char** argv) {
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        return app.exit(e);  // prints help or the usage error; 0 for --help
+        // Prints help or the usage error. CLI11's own codes (105, 109, ...) become the
+        // documented 2; --help and --version stay 0.
+        return app.exit(e) == 0 ? 0 : 2;
     }
 
     try {

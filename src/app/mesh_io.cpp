@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fstream>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <sstream>
@@ -17,7 +18,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
+#include <assimp/LogStream.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
@@ -86,6 +89,27 @@ Mesh import_mesh(const std::string& path) {
     if (ec || file_size == 0) throw Error("mesh file '" + path + "' is empty");
     check_header_counts(path, file_size);
 
+    // Some loaders repair a malformed mesh silently after logging an error (the OFF loader
+    // clamps an out-of-range vertex index to the last vertex): that is an error here. Other
+    // logged errors (unused uv/normal/tangent channels dropped, a missing material) are not:
+    // real files have them, and simffd recomputes normals and uses nothing else.
+    struct ErrorStream : Assimp::LogStream {
+        std::string* errors;
+        explicit ErrorStream(std::string* e) : errors(e) {}
+        void write(const char* message) override {
+            std::string m = message;
+            for (char& c : m) c = char(std::tolower((unsigned char)c));
+            if (m.find("out of range") == std::string::npos && m.find("out-of-range") == std::string::npos) return;
+            if (errors->size() < 400) *errors += message;
+        }
+    };
+    std::string assimp_errors;
+    Assimp::DefaultLogger::create(nullptr, Assimp::Logger::NORMAL, 0);
+    Assimp::DefaultLogger::get()->attachStream(new ErrorStream(&assimp_errors), Assimp::Logger::Err);
+    struct KillLogger {
+        ~KillLogger() { Assimp::DefaultLogger::kill(); }
+    } kill_logger;
+
     Assimp::Importer importer;
     // Drop points and lines; keep triangles only.
     importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
@@ -98,6 +122,10 @@ Mesh import_mesh(const std::string& path) {
         throw Error("cannot read mesh file '" + path + "': " + importer.GetErrorString());
     if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)
         throw Error("mesh file '" + path + "' is incomplete or malformed");
+    if (!assimp_errors.empty()) {
+        while (!assimp_errors.empty() && std::isspace((unsigned char)assimp_errors.back())) assimp_errors.pop_back();
+        throw Error("mesh file '" + path + "' is malformed: " + assimp_errors);
+    }
 
     Mesh mesh;
     for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
@@ -183,7 +211,23 @@ bool write_all(int fd, const void* data, std::size_t size) {
 
 }  // namespace
 
+ImportLimits import_limits_from_environment() {
+    ImportLimits limits;
+    const char* env = std::getenv("SIMFFD_IMPORT_TIMEOUT");
+    if (env && *env) {
+        char* end = nullptr;
+        const double seconds = std::strtod(env, &end);
+        if (end == env || *end != '\0' || !std::isfinite(seconds) || !(seconds > 0.0) || seconds > 86400.0)
+            throw Error(std::string("SIMFFD_IMPORT_TIMEOUT must be a number of seconds in (0, 86400], got '") +
+                        env + "'");
+        limits.timeout_seconds = seconds;
+    }
+    return limits;
+}
+
 Mesh load_mesh(const std::string& path, const ImportLimits& limits) {
+    if (!(limits.timeout_seconds > 0.0) || !std::isfinite(limits.timeout_seconds))
+        throw Error("load_mesh: the import deadline must be a positive number of seconds");
     int fds[2];
     if (::pipe(fds) != 0) throw Error("cannot create a pipe to import '" + path + "'");
     std::fflush(nullptr);
@@ -226,9 +270,12 @@ Mesh load_mesh(const std::string& path, const ImportLimits& limits) {
     int status = 0;
     while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
     }
-    if (timed_out)
-        throw Error("mesh file '" + path + "': the importer did not finish within " +
-                    std::to_string(int(limits.timeout_seconds)) + " s (malformed file?)");
+    if (timed_out) {
+        char seconds[32];
+        std::snprintf(seconds, sizeof seconds, "%g", limits.timeout_seconds);
+        throw Error("mesh file '" + path + "': the importer did not finish within " + seconds +
+                    " s (malformed file? SIMFFD_IMPORT_TIMEOUT sets the deadline)");
+    }
     if (WIFSIGNALED(status))
         throw Error("mesh file '" + path + "': the importer crashed (signal " +
                     std::to_string(WTERMSIG(status)) + "); the file is malformed");

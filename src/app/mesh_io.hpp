@@ -19,6 +19,11 @@ struct ImportLimits {
     std::size_t memory_bytes = std::size_t(8) << 30;  // address-space limit of the child
 };
 
+// The default limits, with the deadline from the environment variable SIMFFD_IMPORT_TIMEOUT
+// (seconds, in (0, 86400]) when it is set; throws simffd::Error naming the variable for a
+// value that is not such a number.
+ImportLimits import_limits_from_environment();
+
 // Loads every triangle of every mesh in the file (node transforms applied, polygons
 // triangulated, identical vertices joined, points and lines dropped) as one mesh with
 // smooth normals. Throws simffd::Error with the file name and the reason for a missing,

@@ -130,7 +130,7 @@ Mesh scene_mesh(const Scene& s) {
     if (s.mesh.file.empty())
         return s.model == Model::match ? make_matchstick(s.mesh.target_vertices)
                                        : make_sheet(s.mesh.target_vertices);
-    Mesh mesh = load_mesh(s.mesh.file);
+    Mesh mesh = load_mesh(s.mesh.file, import_limits_from_environment());
     if (s.mesh.normalize) {
         if (s.model == Model::match)
             normalize_mesh(mesh, 5.0f, {2.5f, 0.0f, 0.0f});

@@ -108,9 +108,7 @@ public:
     void get(const std::string& k, float& v) {
         if (auto* x = find(k)) {
             if (!x->is_number()) fail(key_path(k) + " must be a number");
-            double d = x->get<double>();
-            if (!std::isfinite(d)) fail(key_path(k) + " must be finite");
-            v = float(d);
+            v = finite_float(*x, k);
         }
     }
     void get(const std::string& k, int& v) {
@@ -153,7 +151,7 @@ public:
             if (!x->is_array() || x->size() != 3) fail(key_path(k) + " must be [x, y, z]");
             for (int i = 0; i < 3; ++i) {
                 if (!(*x)[i].is_number()) fail(key_path(k) + " must be [x, y, z] numbers");
-                v[i] = (*x)[i].get<float>();
+                v[i] = finite_float((*x)[i], k);
             }
         }
     }
@@ -163,7 +161,7 @@ public:
                 fail(key_path(k) + " must be 16 numbers (column-major)");
             for (int i = 0; i < 16; ++i) {
                 if (!(*x)[i].is_number()) fail(key_path(k) + " must be 16 numbers");
-                m[i / 4][i % 4] = (*x)[i].get<float>();
+                m[i / 4][i % 4] = finite_float((*x)[i], k);
             }
         }
     }
@@ -185,6 +183,15 @@ public:
     }
 
     [[noreturn]] void fail(const std::string& what) const { throw Error("scene: " + what); }
+    // JSON has no NaN/Inf, but 1e999 parses as Inf and 1e39 overflows a float: both are
+    // errors naming the key, never a silent Inf.
+    float finite_float(const json& x, const std::string& k) const {
+        const double d = x.get<double>();
+        const float f = float(d);
+        if (!std::isfinite(d) || !std::isfinite(f))
+            fail(key_path(k) + " must be finite (within ±3.4e38), got " + x.dump());
+        return f;
+    }
     std::string key_path(const std::string& k) const { return path_.empty() ? k : path_ + "." + k; }
 
 private:
@@ -439,7 +446,8 @@ Scene load_scene_file(const std::string& path) {
     json j;
     try {
         j = json::parse(ss.str());
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {
+        // parse_error, and out_of_range for a number beyond double (1e999: JSON has no Inf/NaN).
         throw Error("scene file '" + path + "' is not valid JSON: " + e.what());
     }
     try {

@@ -19,14 +19,45 @@ void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deform
                        const glm::mat4& object_to_world, std::span<const glm::vec3> rest_points,
                        std::span<glm::vec3> world_points, int threads = 0);
 
+// The tables an InverseMap searches, as read-only views into it (valid while it lives and
+// unchanged by it): built on the CPU once per deformed lattice, evaluated anywhere — the
+// Vulkan backend uploads them unchanged and runs the same search in a kernel.
+//
+// Tets are numbered cell-major: t = kTetsPerCell · lattice.cell_index(i, j, k) + tet, tet
+// 0..4 as in tet_vertices(). The grid is uniform over the deformed tets' bounding boxes, in
+// object (lattice) space: cell g = (gx, gy, gz) spans grid_origin + g·grid_cell_size ..
+// + (g+1)·grid_cell_size and has linear index gx + res.x·(gy + res.y·gz); its tets are
+// cell_tets[cell_offsets[c] .. cell_offsets[c+1]) in increasing index (CSR), every tet whose
+// box overlaps the cell. Flat tets (det D' = 0) contain nothing and are in no cell.
+struct InverseMapTables {
+    glm::mat4 world_to_object{1.0f};           // inverse of the map's object_to_world
+    std::span<const glm::vec3> x0;             // per tet: deformed corner 0
+    std::span<const glm::mat3> inverse_edges;  // per tet: (D')⁻¹ (zero for a flat tet)
+    std::span<const glm::uvec4> tet_vertices;  // per tet: lattice vertex indices
+    std::span<const glm::vec3> rest_vertices;  // the rest lattice, lattice.vertex_count()
+    glm::vec3 grid_origin{0.0f};
+    glm::vec3 grid_cell_size{1.0f};
+    glm::ivec3 grid_resolution{1};             // each 1..256
+    std::span<const std::uint32_t> cell_offsets;  // res.x·res.y·res.z + 1
+    std::span<const std::uint32_t> cell_tets;
+};
+
 // Inverse: world points → rest, through the deformed tetrahedron that contains the point and
 // its barycentrics applied to the rest tetrahedron. Built once per deformed lattice (per
-// step): a uniform grid over the deformed tets' bounding boxes.
+// step): a uniform grid over the deformed tets' bounding boxes (InverseMapTables).
+//
+// The search, for object-space point p = world_to_object · world point: its grid cell
+// g = simffd_cell_of((p − grid_origin) / grid_cell_size, res) (clamped to the grid), then
+// rings r = 0, 1, … of the cells at Chebyshev distance r from g, stopping after the first
+// ring whose cells list any tet. Of those candidates the best has the largest smallest
+// barycentric coordinate, ties to the lowest tet index (simffd_better_candidate, so the visit
+// order does not matter); the point is inside when that is >= SIMFFD_INSIDE_TOLERANCE
+// (−1e-5). The rest point is Σ λ_a · rest[vertex_a] of the best tet.
 //
 // Points outside every deformed tet are reported as outside (inside[i] = 0) and still get a
-// rest position: the affine extrapolation of the candidate tet whose smallest barycentric
-// coordinate is largest, among the tets of the grid cell nearest the point. For points near
-// the lattice that is the nearest tet; far away it is a plausible, continuous-ish guess.
+// rest position: the affine extrapolation of the best candidate of the ring found first.
+// For points near the lattice that is the nearest tet; far away it is a plausible,
+// continuous-ish guess. A non-finite world point is outside and maps to NaN.
 class InverseMap {
 public:
     // `deformed`: lattice.vertex_count() positions in lattice (object) space.
@@ -43,6 +74,8 @@ public:
 
     std::size_t tet_count() const { return x0_.size(); }
     glm::ivec3 grid_resolution() const { return grid_res_; }
+    // Read-only views of every table the search uses (see InverseMapTables).
+    InverseMapTables tables() const;
 
 private:
     struct Hit {

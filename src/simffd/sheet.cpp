@@ -2,7 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
 #include <string>
 
 #include <simffd/binding.hpp>
@@ -63,6 +69,139 @@ private:
     Entry entries_[1 << kBits];
 };
 
+
+// What every vertex of one sheet_lattice call reads (see sheet_lattice).
+struct FoldCell {
+    glm::vec3 center;
+    float fold;
+    bool along_y;
+    double beta;  // c·v / h_v, exactly (double) from the float inputs
+};
+
+struct FoldContext {
+    const Lattice* l;
+    const SheetParams* p;
+    const FoldCell* cells;
+    const glm::dvec2* row_beta;
+    const glm::dvec2* col_beta;
+    glm::vec3 h;
+    double R;  // window reach plus the float error bound, in cells
+    // Some ρ in [lo, hi] within R of a β in `range` (empty ranges: never).
+    bool near(glm::dvec2 range, double lo, double hi) const {
+        const double slop = 1e-12 * (std::max(std::abs(lo), std::abs(hi)) + std::max(std::abs(range.x), std::abs(range.y)));
+        return range.x <= range.y && hi > range.x - R - slop && lo < range.y + R + slop;
+    }
+};
+
+double dot_d(glm::vec3 a, glm::vec3 b) { return double(a.x) * b.x + double(a.y) * b.y + double(a.z) * b.z; }
+
+bool simd_allowed() {
+    static const bool allowed = [] {
+        const char* e = std::getenv("SIMFFD_APPLY_SIMD");
+        return !(e && (std::strcmp(e, "0") == 0 || std::strcmp(e, "scalar") == 0));
+    }();
+    return allowed;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define SIMFFD_SHEET_AVX2 1
+#pragma GCC push_options
+#pragma GCC target("avx2")
+namespace avx2 {
+
+// The scalar loop of sheet_lattice for 8 consecutive vertices of one lattice row at once:
+// the same cells in the same order, simffd_fold_across and simffd_fold_term operation by
+// operation in 8 lanes (no FMA), so every lane's bits equal the scalar result. The window
+// (a cos) is looked up per distinct b̃: per row for e_x folds, per column for e_y folds.
+void fold_block8(const FoldContext& x, const glm::vec3* rest, glm::vec3* out, WindowMemo& window,
+                 std::vector<int>& columns, std::vector<std::uint8_t>& column_near) {
+    const Lattice& l = *x.l;
+    const SheetParams& p = *x.p;
+    const int nx = l.cells.x, ny = l.cells.y;
+    alignas(32) float r[3][8];
+    double rx_lo = std::numeric_limits<double>::infinity(), rx_hi = -rx_lo, ry_lo = rx_lo, ry_hi = -rx_lo;
+    for (int i = 0; i < 8; ++i) {
+        for (int e = 0; e < 3; ++e) r[e][i] = rest[i][e];
+        const double rho_x = dot_d(rest[i], l.frame.x) / x.h.x, rho_y = dot_d(rest[i], l.frame.y) / x.h.y;
+        rx_lo = std::min(rx_lo, rho_x), rx_hi = std::max(rx_hi, rho_x);
+        ry_lo = std::min(ry_lo, rho_y), ry_hi = std::max(ry_hi, rho_y);
+    }
+    columns.clear();
+    for (int i = 0; i < nx; ++i) {
+        column_near[std::size_t(i)] = x.near(x.col_beta[i], rx_lo, rx_hi);
+        if (column_near[std::size_t(i)]) columns.push_back(i);
+    }
+    const __m256 rx = _mm256_load_ps(r[0]), ry = _mm256_load_ps(r[1]), rz = _mm256_load_ps(r[2]);
+    const __m256 zero = _mm256_setzero_ps(), sign = _mm256_set1_ps(-0.0f);
+    const glm::vec3 lift_n = p.lift * l.frame.z;  // lift * n, as in simffd_fold_term
+    const __m256 lnx = _mm256_set1_ps(lift_n.x), lny = _mm256_set1_ps(lift_n.y), lnz = _mm256_set1_ps(lift_n.z);
+    const __m256 pull = _mm256_set1_ps(p.pull);
+    __m256 sx = zero, sy = zero, sz = zero;
+    struct Cached {  // plain floats: a std::vector of __m256 is not reliably 32-byte aligned
+        float b[8], w[8];
+        bool valid = false;
+    };
+    Cached row_cache;
+    std::vector<Cached> col_cache(static_cast<std::size_t>(nx));
+    const auto eval = [&](const FoldCell& c, Cached& cache) {
+        const glm::vec3 ua = c.along_y ? l.frame.y : l.frame.x;
+        const glm::vec3 va = c.along_y ? l.frame.x : l.frame.y;
+        const __m256 dx = _mm256_sub_ps(rx, _mm256_set1_ps(c.center.x));
+        const __m256 dy = _mm256_sub_ps(ry, _mm256_set1_ps(c.center.y));
+        const __m256 dz = _mm256_sub_ps(rz, _mm256_set1_ps(c.center.z));
+        const __m256 vx = _mm256_set1_ps(va.x), vy = _mm256_set1_ps(va.y), vz = _mm256_set1_ps(va.z);
+        // simffd_fold_across: dot(d, v) / h_v
+        const __m256 b = _mm256_div_ps(
+            _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, vx), _mm256_mul_ps(dy, vy)), _mm256_mul_ps(dz, vz)),
+            _mm256_set1_ps(c.along_y ? x.h.x : x.h.y));
+        if (!cache.valid || _mm256_movemask_ps(_mm256_cmp_ps(b, _mm256_loadu_ps(cache.b), _CMP_EQ_OQ)) != 0xFF) {
+            _mm256_storeu_ps(cache.b, b);
+            for (int i = 0; i < 8; ++i) cache.w[i] = window(cache.b[i]);
+            cache.valid = true;
+        }
+        const __m256 w = _mm256_loadu_ps(cache.w);
+        // simffd_fold_term: (fold * |a| * w) * (lift * n − (pull * b) * v), 0 where w == 0
+        const __m256 a = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(dx, _mm256_set1_ps(ua.x)), _mm256_mul_ps(dy, _mm256_set1_ps(ua.y))),
+            _mm256_mul_ps(dz, _mm256_set1_ps(ua.z)));
+        const __m256 scale = _mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(c.fold), _mm256_andnot_ps(sign, a)), w);
+        const __m256 pb = _mm256_mul_ps(pull, b);
+        const __m256 keep = _mm256_cmp_ps(w, zero, _CMP_NEQ_UQ);  // !(w == 0)
+        const __m256 tx = _mm256_mul_ps(scale, _mm256_sub_ps(lnx, _mm256_mul_ps(pb, vx)));
+        const __m256 ty = _mm256_mul_ps(scale, _mm256_sub_ps(lny, _mm256_mul_ps(pb, vy)));
+        const __m256 tz = _mm256_mul_ps(scale, _mm256_sub_ps(lnz, _mm256_mul_ps(pb, vz)));
+        sx = _mm256_add_ps(sx, _mm256_and_ps(keep, tx));
+        sy = _mm256_add_ps(sy, _mm256_and_ps(keep, ty));
+        sz = _mm256_add_ps(sz, _mm256_and_ps(keep, tz));
+    };
+    for (int j = 0; j < ny; ++j) {
+        const FoldCell* row = x.cells + std::size_t(j) * std::size_t(nx);
+        if (x.near(x.row_beta[j], ry_lo, ry_hi)) {
+            for (int i = 0; i < nx; ++i) {
+                const FoldCell& c = row[i];
+                if (c.fold == 0.0f || (c.along_y && !column_near[std::size_t(i)])) continue;
+                eval(c, c.along_y ? col_cache[std::size_t(i)] : row_cache);
+            }
+        } else {
+            for (int i : columns) {
+                const FoldCell& c = row[i];
+                if (c.fold == 0.0f || !c.along_y) continue;
+                eval(c, col_cache[std::size_t(i)]);
+            }
+        }
+        row_cache.valid = false;  // b̃ of e_x folds changes with the row
+    }
+    alignas(32) float o[3][8];
+    _mm256_store_ps(o[0], _mm256_add_ps(rx, sx));
+    _mm256_store_ps(o[1], _mm256_add_ps(ry, sy));
+    _mm256_store_ps(o[2], _mm256_add_ps(rz, sz));
+    for (int i = 0; i < 8; ++i) out[i] = glm::vec3(o[0][i], o[1][i], o[2][i]);
+}
+
+}  // namespace avx2
+#pragma GCC pop_options
+#endif
+
 }  // namespace
 
 void sheet_lattice(const Lattice& l, std::span<const glm::vec2> fold, const SheetParams& p,
@@ -78,26 +217,17 @@ void sheet_lattice(const Lattice& l, std::span<const glm::vec2> fold, const Shee
     // sum, starting at +0, is never −0), so leaving such cells out changes no bit. Which
     // cells can have w ≠ 0 follows from b̃ = (r − c)·v / h_v: cells folding about e_x
     // (v = e_y) only in a few rows near the vertex, those about e_y in a few columns.
-    struct Cell {
-        glm::vec3 center;
-        float fold;
-        bool along_y;
-        double beta;  // c·v / h_v, exactly (double) from the float inputs
-    };
-    std::vector<Cell> cells(l.cell_count());
+    std::vector<FoldCell> cells(l.cell_count());
     double max_norm = 0.0;  // max ‖·‖₁ of the rest vertices and centres, for the error bound
     for (const glm::vec3& r : rest)
         max_norm = std::max(max_norm, double(std::abs(r.x)) + std::abs(r.y) + std::abs(r.z));
-    const auto dot_d = [](glm::vec3 a, glm::vec3 b) {
-        return double(a.x) * b.x + double(a.y) * b.y + double(a.z) * b.z;
-    };
     constexpr double kInf = std::numeric_limits<double>::infinity();
     // Per row (e_x folds) and per column (e_y folds): the range of β over its active cells.
     std::vector<glm::dvec2> row_beta(std::size_t(ny), glm::dvec2(kInf, -kInf));
     std::vector<glm::dvec2> col_beta(std::size_t(nx), glm::dvec2(kInf, -kInf));
     for (int j = 0; j < ny; ++j)
         for (int i = 0; i < nx; ++i) {
-            Cell& c = cells[l.cell_index(i, j, 0)];
+            FoldCell& c = cells[l.cell_index(i, j, 0)];
             c.center = l.cell_center(i, j, 0);
             c.fold = fold[l.cell_index(i, j, 0)].x;
             c.along_y = shared::simffd_fold_axis(i, j, int(p.axis_policy), p.seed) == 1;
@@ -114,17 +244,25 @@ void sheet_lattice(const Lattice& l, std::span<const glm::vec2> fold, const Shee
     const double reach = double(p.falloff) * (p.window == FoldWindow::gaussian ? 2.0 : 1.0);
     const double delta = 8.0 * u * (2.0 * max_norm) * 1.001 / std::min(double(h.x), double(h.y)) +
                          4.0 * u * (reach + 1.0) + 1e-9;
-    const double R = reach + delta;
-    const auto near = [&](glm::dvec2 range, double rho) {
-        const double slop = 1e-12 * (std::abs(rho) + std::max(std::abs(range.x), std::abs(range.y)));
-        return range.x <= range.y && rho > range.x - R - slop && rho < range.y + R + slop;
-    };
+    const FoldContext ctx{&l, &p, cells.data(), row_beta.data(), col_beta.data(), h, reach + delta};
+    const auto near = [&](glm::dvec2 range, double rho) { return ctx.near(range, rho, rho); };
+#ifdef SIMFFD_SHEET_AVX2
+    const bool simd = simd_allowed() && __builtin_cpu_supports("avx2");
+#endif
 
     detail::parallel_for(rest.size(), threads, [&](std::size_t begin, std::size_t end) {
         WindowMemo window(p.falloff, int(p.window));
         std::vector<int> columns;  // candidate columns of the current vertex, ascending
         std::vector<std::uint8_t> column_near(static_cast<std::size_t>(nx), 0);
         for (std::size_t v = begin; v < end; ++v) {
+#ifdef SIMFFD_SHEET_AVX2
+            // 8 vertices at a time where they lie in one lattice row (same j, k).
+            if (simd && v % std::size_t(nx + 1) + 8 <= std::size_t(nx + 1) && v + 8 <= end) {
+                avx2::fold_block8(ctx, &rest[v], &deformed[v], window, columns, column_near);
+                v += 7;
+                continue;
+            }
+#endif
             const glm::vec3 r = rest[v];
             const double rho_y = dot_d(r, l.frame.y) / h.y, rho_x = dot_d(r, l.frame.x) / h.x;
             columns.clear();
@@ -133,7 +271,7 @@ void sheet_lattice(const Lattice& l, std::span<const glm::vec2> fold, const Shee
                 if (column_near[std::size_t(i)]) columns.push_back(i);
             }
             glm::vec3 sum(0.0f);
-            const auto add = [&](const Cell& c) {
+            const auto add = [&](const FoldCell& c) {
                 const glm::vec3 ua = c.along_y ? l.frame.y : l.frame.x;
                 const glm::vec3 va = c.along_y ? l.frame.x : l.frame.y;
                 const glm::vec3 d = r - c.center;
@@ -141,16 +279,16 @@ void sheet_lattice(const Lattice& l, std::span<const glm::vec2> fold, const Shee
                 sum += shared::simffd_fold_term(d, ua, va, l.frame.z, b, window(b), c.fold, p.lift, p.pull);
             };
             for (int j = 0; j < ny; ++j) {
-                const Cell* row = &cells[l.cell_index(0, j, 0)];
+                const FoldCell* row = &cells[l.cell_index(0, j, 0)];
                 if (near(row_beta[std::size_t(j)], rho_y)) {
                     for (int i = 0; i < nx; ++i) {
-                        const Cell& c = row[i];
+                        const FoldCell& c = row[i];
                         if (c.fold == 0.0f || (c.along_y && !column_near[std::size_t(i)])) continue;
                         add(c);
                     }
                 } else {
                     for (int i : columns) {
-                        const Cell& c = row[i];
+                        const FoldCell& c = row[i];
                         if (c.fold == 0.0f || !c.along_y) continue;
                         add(c);
                     }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 
@@ -135,6 +136,10 @@ struct alignas(32) TetRecord {
     float pad[3];
 };
 static_assert(sizeof(TetRecord) == 96);
+
+// Outputs (positions + normals) at least this large are streamed past the caches by the SIMD
+// kernel (about the size of a core's share of the last-level cache on the machines measured).
+constexpr std::size_t kStreamBytes = std::size_t(8) << 20;
 
 struct PreparedLattice {
     glm::vec3 origin;

@@ -20,6 +20,7 @@ inline void load_xyz8(const float* s, __m256& x, __m256& y, __m256& z) {
 }
 
 // x, y, z vectors → 8 packed xyz triples.
+template <bool Stream = false>
 inline void store_xyz8(float* d, __m256 x, __m256 y, __m256 z) {
     const __m256 rxy = _mm256_shuffle_ps(x, y, _MM_SHUFFLE(2, 0, 2, 0));
     const __m256 ryz = _mm256_shuffle_ps(y, z, _MM_SHUFFLE(3, 1, 3, 1));
@@ -27,9 +28,15 @@ inline void store_xyz8(float* d, __m256 x, __m256 y, __m256 z) {
     const __m256 r03 = _mm256_shuffle_ps(rxy, rzx, _MM_SHUFFLE(2, 0, 2, 0));
     const __m256 r14 = _mm256_shuffle_ps(ryz, rxy, _MM_SHUFFLE(3, 1, 2, 0));
     const __m256 r25 = _mm256_shuffle_ps(rzx, ryz, _MM_SHUFFLE(3, 1, 3, 1));
-    _mm256_storeu_ps(d + 0, _mm256_permute2f128_ps(r03, r14, 0x20));
-    _mm256_storeu_ps(d + 8, _mm256_permute2f128_ps(r25, r03, 0x30));
-    _mm256_storeu_ps(d + 16, _mm256_permute2f128_ps(r14, r25, 0x31));
+    if constexpr (Stream) {  // d is 32-byte aligned
+        _mm256_stream_ps(d + 0, _mm256_permute2f128_ps(r03, r14, 0x20));
+        _mm256_stream_ps(d + 8, _mm256_permute2f128_ps(r25, r03, 0x30));
+        _mm256_stream_ps(d + 16, _mm256_permute2f128_ps(r14, r25, 0x31));
+    } else {
+        _mm256_storeu_ps(d + 0, _mm256_permute2f128_ps(r03, r14, 0x20));
+        _mm256_storeu_ps(d + 8, _mm256_permute2f128_ps(r25, r03, 0x30));
+        _mm256_storeu_ps(d + 16, _mm256_permute2f128_ps(r14, r25, 0x31));
+    }
 }
 
 // Strided forms (any stride >= 12 bytes): per-lane scalar loads and stores.
@@ -98,7 +105,24 @@ void apply(const Lattice& l, const PreparedLattice& p, const MeshView& mesh,
     const bool packed_out = out.position_stride == 12 && (!normals || out.normal_stride == 12);
     const TetRecord* records = p.records.data();
 
+    // Large packed outputs are written with non-temporal stores: they will not be read back
+    // by this thread soon, and streaming saves the read-for-ownership of every output line.
+    // That needs 32-byte aligned blocks: peel scalar vertices until the positions are.
     std::size_t v = begin;
+    bool stream_p = false, stream_n = false;
+    const auto aligned = [](const float* base, std::size_t vertex) {
+        return (reinterpret_cast<std::uintptr_t>(base + 3 * vertex) & 31) == 0;
+    };
+    if (packed_out && mesh.vertex_count * 24 >= kStreamBytes) {
+        std::size_t v0 = v;
+        while (v0 < end && v0 < v + 8 && !aligned(out.positions, v0)) ++v0;
+        if (v0 < end && aligned(out.positions, v0)) {
+            apply_scalar(l, p, mesh, out, normals, v, v0);
+            v = v0;
+            stream_p = true;
+            stream_n = normals && aligned(out.normals, v0);
+        }
+    }
     for (; v + 8 <= end; v += 8) {
         __m256 px, py, pz, qx, qy, qz;
         if (packed_in) {
@@ -182,7 +206,9 @@ void apply(const Lattice& l, const PreparedLattice& p, const MeshView& mesh,
             s = _mm256_add_ps(s, _mm256_mul_ps(c[6 + e], wt[2]));
             xs[e] = _mm256_add_ps(s, _mm256_mul_ps(c[9 + e], wt[3]));
         }
-        if (packed_out)
+        if (stream_p)
+            store_xyz8<true>(out.positions + 3 * v, xs[0], xs[1], xs[2]);
+        else if (packed_out)
             store_xyz8(out.positions + 3 * v, xs[0], xs[1], xs[2]);
         else
             store_xyz8_strided(out.positions, out.position_stride, v, xs[0], xs[1], xs[2]);
@@ -202,11 +228,14 @@ void apply(const Lattice& l, const PreparedLattice& p, const MeshView& mesh,
         const __m256 positive = _mm256_cmp_ps(len2, zero, _CMP_GT_OQ);
         const __m256 inv = _mm256_div_ps(one, _mm256_sqrt_ps(len2));
         for (int r = 0; r < 3; ++r) ns[r] = _mm256_and_ps(positive, _mm256_mul_ps(ns[r], inv));
-        if (packed_out)
+        if (stream_n)
+            store_xyz8<true>(out.normals + 3 * v, ns[0], ns[1], ns[2]);
+        else if (packed_out)
             store_xyz8(out.normals + 3 * v, ns[0], ns[1], ns[2]);
         else
             store_xyz8_strided(out.normals, out.normal_stride, v, ns[0], ns[1], ns[2]);
     }
+    if (stream_p) _mm_sfence();  // order the streamed lines before the join
     apply_scalar(l, p, mesh, out, normals, v, end);
 }
 

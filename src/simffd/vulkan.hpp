@@ -10,10 +10,13 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <vulkan/vulkan.h>
+
+#include <glm/glm.hpp>
 
 #include <simffd/deformer.hpp>
 #include <simffd/error.hpp>
@@ -202,6 +205,34 @@ public:
     // after a caller's own record() + submit they appear once that work has finished
     // (until then the previous step's are returned). Never blocks.
     StageTimings timings() const;
+
+    // Batch maps between rest space and the world (DESIGN §8), on the device, for arbitrary
+    // query points (a simulator's particles, probes). Both use the latest step's relaxed
+    // lattice and settings.object_to_world: that of the last step() or reset(), or of the last
+    // record() — whose command buffer must have been submitted to the Context's queue before
+    // a map is called (the maps' own submissions are ordered after it). Each call submits and
+    // waits; `rest` and `world` are tightly packed glm::vec3 arrays of equal size (Error
+    // otherwise; nothing happens for zero points). Point buffers are split into chunks of at
+    // most one storage-buffer binding (as the apply stage), so the point count is bounded by
+    // device memory only. Pipelines exist from construction; the host-visible point buffers
+    // grow to the largest call so far and are reused.
+    //
+    // Forward: world[i] = object_to_world · Σ λ_a·L'[corner_a] for rest[i], the apply
+    // stage's position math (points outside the lattice are extrapolated affinely, §2);
+    // agrees with simffd::map_rest_to_world on the same lattice to float rounding.
+    void map_rest_to_world(std::span<const glm::vec3> rest, std::span<glm::vec3> world);
+    // Inverse: rest[i] for world[i], and inside[i] = 1 when the point lies in a deformed
+    // tet, 0 otherwise (`inside` may be empty, else it has world.size() entries). The same
+    // tables and search as simffd::InverseMap (see there: outside points get the affine
+    // extrapolation of the best candidate tet; non-finite points map to NaN, outside), so
+    // results agree with it to float rounding, flags except within ~1e-5 (barycentric) of
+    // a tet face. What is rebuilt when: on the first inverse call after each step/reset the
+    // relaxed lattice is read back, an InverseMap is built on the CPU and its tables are
+    // uploaded (one small read-back, one upload); later calls before the next step reuse
+    // them. The tables are bound whole: Error when one exceeds a binding (the largest, the
+    // tet geometry, takes 320 bytes a lattice cell: about 400k cells at 128 MiB).
+    void map_world_to_rest(std::span<const glm::vec3> world, std::span<glm::vec3> rest,
+                           std::span<std::uint8_t> inside = {});
 
     // How many chunks (dispatches) the apply stage and the averaging stage use.
     std::size_t vertex_chunk_count() const;

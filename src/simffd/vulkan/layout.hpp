@@ -28,4 +28,6 @@ static_assert(sizeof(LatticePush) == 8);
 static_assert(sizeof(RelaxPush) == 4);
 static_assert(sizeof(StatsPush) == 8);
 static_assert(sizeof(ApplyPush) == 24);
+static_assert(sizeof(InverseGrid) == 112);
+static_assert(sizeof(MapPush) == 4);
 }  // namespace simffd::vk::gpu
