@@ -260,9 +260,11 @@ void vulkan_args(benchmark::internal::Benchmark* b) {
     b->Unit(benchmark::kMillisecond)->UseManualTime();
 }
 
+// A stage is a small part of the step each iteration runs: a fixed iteration count keeps
+// the wall time bounded (min_time counts manual, i.e. stage, time).
 void vulkan_stage_args(benchmark::internal::Benchmark* b) {
     for (long v : {100000L, 1000000L}) b->Arg(v);
-    b->Unit(benchmark::kMillisecond)->UseManualTime();
+    b->Unit(benchmark::kMillisecond)->UseManualTime()->Iterations(5);
 }
 
 BENCHMARK(deformer_vulkan<Model::match, Timed::apply>)->Name("apply/vulkan")->Apply(vulkan_args);

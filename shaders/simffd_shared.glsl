@@ -169,7 +169,8 @@ const float SIMFFD_STATE_CAP = 1.0e4f;
 SIMFFD_FN float simffd_accumulate(float state, float drive, float dt, float limit,
                                   bool instantaneous) {
     float next = instantaneous ? drive : state + drive * dt;
-    if (!simffd_is_finite(next)) next = state;
+    // NaN (e.g. Inf − Inf upstream) keeps the state; ±Inf saturates at the cap below.
+    if ((floatBitsToUint(next) & 0x7fffffffu) > 0x7f800000u) next = state;
     float cap = limit > 0.0f ? min(limit, SIMFFD_STATE_CAP) : SIMFFD_STATE_CAP;
     return clamp(next, -cap, cap);
 }

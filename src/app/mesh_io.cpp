@@ -100,7 +100,10 @@ Mesh import_mesh(const std::string& path) {
             std::string m = message;
             for (char& c : m) c = char(std::tolower((unsigned char)c));
             if (m.find("out of range") == std::string::npos && m.find("out-of-range") == std::string::npos) return;
-            if (errors->size() < 400) *errors += message;
+            std::string text = message;  // "Error, T0: OFF: Vertex index is out of range\n"
+            if (text.rfind("Error, T", 0) == 0 && text.find(": ") != std::string::npos)
+                text = text.substr(text.find(": ") + 2);
+            if (errors->size() < 400) *errors += (errors->empty() ? "" : "; ") + text;
         }
     };
     std::string assimp_errors;

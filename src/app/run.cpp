@@ -233,6 +233,10 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
     std::error_code ec;
     fs::create_directories(out, ec);
     if (ec) throw Error("cannot create output directory '" + out.string() + "': " + ec.message());
+    // Temporary files of a run that was killed mid-write (write_file_atomic's NAME.tmpN).
+    remove_stale(out, std::regex(R"((summary\.json|contact_sheet\.png)\.tmp\d+)"));
+    remove_stale(out / "frames", std::regex(R"(frame_\d{4,}\.png\.tmp\d+)"));
+    remove_stale(out / "meshes", std::regex(R"(frame_\d{4,}\.obj\.tmp\d+)"));
     if (run.render) {
         fs::create_directories(out / "frames", ec);
         if (ec) throw Error("cannot create '" + (out / "frames").string() + "'");

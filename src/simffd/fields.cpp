@@ -12,6 +12,8 @@ namespace simffd {
 void validate_fields(const FieldsView& fields, const MeshView& mesh) {
     if (!fields.temperature || !fields.pyrolysis_rate)
         throw Error("fields: temperature and pyrolysis_rate must both be given");
+    if (fields.domain != FieldDomain::per_vertex && fields.domain != FieldDomain::per_triangle)
+        throw Error("fields: unknown field domain " + std::to_string(int(fields.domain)));
     const bool per_vertex = fields.domain == FieldDomain::per_vertex;
     const std::size_t expected = per_vertex ? mesh.vertex_count : mesh.triangle_count();
     if (fields.count != expected)

@@ -18,6 +18,7 @@ void validate_match_params(const MatchParams& p) {
     for (float v : {p.alpha, p.beta})
         if (std::abs(v) > kMaxGain) throw Error("match: alpha, beta must be within ±1e6");
     if (p.max_angle < 0.0f) throw Error("match: max_angle must be >= 0 (0 = no clamp)");
+    if (int(p.anchor) < 0 || int(p.anchor) > 2) throw Error("match: unknown anchor " + std::to_string(int(p.anchor)));
 }
 
 void match_drive(const Lattice& l, std::span<const glm::vec4> face_values,

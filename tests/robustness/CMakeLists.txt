@@ -12,7 +12,7 @@ add_executable(simffd_robustness_tests
 target_link_libraries(simffd_robustness_tests PRIVATE simffd_app_test_util GTest::gtest_main)
 target_include_directories(simffd_robustness_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
 target_compile_options(simffd_robustness_tests PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
-gtest_discover_tests(simffd_robustness_tests DISCOVERY_TIMEOUT 60 TEST_LIST simffd_robustness_test_list
+gtest_discover_tests(simffd_robustness_tests DISCOVERY_TIMEOUT 60 TEST_LIST simffd_robustness_test_list NO_PRETTY_VALUES
     PROPERTIES LABELS robustness TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 # gtest_discover_tests cannot pass a list-valued property (CMake 3.25 splits "a;b"), so the
 # gpu label is added by a script ctest runs after the discovered tests are defined.

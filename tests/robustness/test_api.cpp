@@ -119,9 +119,12 @@ bool all_finite(const std::vector<glm::vec<N, float>>& v) {
     return true;
 }
 
-::testing::AssertionResult finite_and_bounded(const StageData& s) {
-    if (!all_finite(s.face_values)) return ::testing::AssertionFailure() << "face_values not finite";
-    if (!all_finite(s.drive)) return ::testing::AssertionFailure() << "drive not finite";
+// The state, lattices and outputs are finite and the state within ±1e4 (README, "Error
+// policy"); with `intermediates`, the face values and drive too (not promised for finite
+// inputs so large that their differences overflow).
+::testing::AssertionResult finite_and_bounded(const StageData& s, bool intermediates = true) {
+    if (intermediates && !all_finite(s.face_values)) return ::testing::AssertionFailure() << "face_values not finite";
+    if (intermediates && !all_finite(s.drive)) return ::testing::AssertionFailure() << "drive not finite";
     if (!all_finite(s.state)) return ::testing::AssertionFailure() << "state not finite";
     for (std::size_t i = 0; i < s.state.size(); ++i)
         if (std::abs(s.state[i].x) > 1e4f || std::abs(s.state[i].y) > 1e4f)
@@ -312,6 +315,19 @@ TEST_P(Api, SettingsOutOfRangeAreRejectedNamingTheParameter) {
     }
 }
 
+// Enum values outside their declared range (a cast from a file or a wire format) are
+// rejected by name on both backends, never silently mapped to a default.
+TEST_P(Api, UnknownEnumValuesAreRejected) {
+    const Mesh m = test_mesh(Model::match);
+    DeformerSettings s = settings_for(Model::match);
+    s.match.anchor = Anchor(7);
+    EXPECT_TRUE(contains(construction_error(m.view(), s), "match: unknown anchor"));
+    auto d = make(m.view(), settings_for(Model::match));
+    Fields f = hot_top(m, FieldDomain::per_triangle);
+    f.domain = FieldDomain(5);
+    EXPECT_TRUE(contains(message_of([&] { d->step(f.view(), 0.1f); }), "unknown field domain"));
+}
+
 // The documented maximum resolution is accepted and gives finite results; one more is not.
 TEST_P(Api, LatticeResolutionLimits) {
     const Mesh match = test_mesh(Model::match), sheet = test_mesh(Model::sheet);
@@ -480,7 +496,7 @@ TEST_P(Api, HugeFieldsAndTimeStepsStayFiniteAndBounded) {
         auto d = make(m.view(), s);
         for (float dt : {1e30f, 3e38f, 1e-30f}) {
             d->step(f.view(), dt);
-            EXPECT_TRUE(finite_and_bounded(stages(*d))) << "dt " << dt;
+            EXPECT_TRUE(finite_and_bounded(stages(*d), false)) << "dt " << dt;
         }
     }
 }

@@ -167,13 +167,18 @@ TEST_F(Outputs, SummaryThatIsADirectoryFailsCleanly) {
 }
 
 TEST_F(Outputs, StaleFramesOfALongerRunAreRemoved) {
+    // And the temporary files of a run killed mid-write; other files are left alone.
+    for (const char* name : {"summary.json.tmp123", "meshes/frame_0001.obj.tmp77", "meshes/frame_0009.obj"})
+        robustness::write_bytes(out_ / name, "partial");
+    robustness::write_bytes(out_ / "notes.tmp1", "mine");
     const ProcessResult r = robustness::simffd(cpu_run(out_, 2));
     ASSERT_TRUE(r.exited_with(0)) << describe(r);
     EXPECT_TRUE(complete_obj(out_ / "meshes" / "frame_0001.obj", nv_));
     EXPECT_FALSE(fs::exists(out_ / "meshes" / "frame_0002.obj"));
     EXPECT_FALSE(fs::exists(out_ / "meshes" / "frame_0003.obj"));
+    EXPECT_FALSE(fs::exists(out_ / "meshes" / "frame_0009.obj"));
     EXPECT_EQ(nlohmann::json::parse(robustness::read_bytes(out_ / "summary.json"))["frames"], 2);
-    EXPECT_TRUE(temp_files(out_).empty());
+    EXPECT_EQ(temp_files(out_), std::vector<std::string>{(out_ / "notes.tmp1").string()});
 }
 
 // The rendering path (needs Vulkan): PNG frames and the contact sheet.
