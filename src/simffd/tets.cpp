@@ -180,13 +180,15 @@ PreparedLattice prepare(const Lattice& l, std::span<const glm::vec3> deformed,
     const std::vector<glm::vec3> rest = l.rest_vertices();  // == rest_of(l, index)
     const glm::mat3 normal_world = glm::transpose(glm::inverse(linear));
     // Each tet's entries depend only on the tet: any split over threads gives the same table.
-    detail::parallel_for(l.cell_count(), threads, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t c = begin; c < end; ++c) {
+    // Split by tets, not cells: a 64×64 sheet (20480 tets) then uses both threads.
+    detail::parallel_for(l.cell_count() * kTetsPerCell, threads, [&](std::size_t t_begin, std::size_t t_end) {
+        for (std::size_t t = t_begin; t < t_end; ++t) {
+            const std::size_t c = t / kTetsPerCell;
+            const int tet = int(t % kTetsPerCell);
             const int i = int(c % std::size_t(l.cells.x));
             const int j = int((c / std::size_t(l.cells.x)) % std::size_t(l.cells.y));
             const int k = int(c / (std::size_t(l.cells.x) * std::size_t(l.cells.y)));
-            for (int tet = 0; tet < kTetsPerCell; ++tet) {
-                const std::size_t t = c * kTetsPerCell + std::size_t(tet);
+            {
                 const glm::uvec4 v = tet_vertices(l, {i, j, k}, tet);
                 glm::mat3 world_normal(0.0f);
                 if (normals) {

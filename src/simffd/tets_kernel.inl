@@ -87,8 +87,8 @@ inline __m256 select8(__m256 mask, __m256 if_true, __m256 if_false) {
     return _mm256_blendv_ps(if_false, if_true, mask);
 }
 
-void apply(const Lattice& l, const PreparedLattice& p, const MeshView& mesh,
-                            const VertexOutput& out, bool normals, std::size_t begin, std::size_t end) {
+void apply(const Lattice& l, const PreparedLattice& p, const MeshView& mesh, const VertexOutput& out,
+           bool normals, std::size_t begin, std::size_t end) {
     const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f), half = _mm256_set1_ps(0.5f);
     const __m256 ox = _mm256_set1_ps(p.origin.x), oy = _mm256_set1_ps(p.origin.y), oz = _mm256_set1_ps(p.origin.z);
     __m256 g[3][3];  // g[col][row] = world_to_grid[col][row]
