@@ -18,14 +18,32 @@ void main() {
     ivec3 n = params.lattice_cells.xyz;
     vec3 h = params.lattice_cell_size.xyz;
     vec3 r = rest[v].xyz;
+    // Only cells within the window's reach across their fold axis can contribute: axis-x
+    // cells of rows near the vertex, axis-y cells of columns near it. The range is a
+    // superset (one extra cell each side covers rounding); the window itself still decides,
+    // and the cells are visited in ascending order, so the sum is the full loop's.
+    vec3 g = vec3(dot(r - params.lattice_origin.xyz, params.lattice_x.xyz) / h.x,
+                  dot(r - params.lattice_origin.xyz, params.lattice_y.xyz) / h.y, 0.0);
+    float reach = (int(params.sheet_policy.x) == SIMFFD_WINDOW_GAUSSIAN ? 2.0 : 1.0) *
+                  params.sheet_shape.z;
+    int row_lo = int(clamp(floor(g.y - 0.5 - reach) - 1.0, 0.0, float(n.y - 1)));
+    int row_hi = int(clamp(ceil(g.y - 0.5 + reach) + 1.0, 0.0, float(n.y - 1)));
+    int col_lo = int(clamp(floor(g.x - 0.5 - reach) - 1.0, 0.0, float(n.x - 1)));
+    int col_hi = int(clamp(ceil(g.x - 0.5 + reach) + 1.0, 0.0, float(n.x - 1)));
     vec3 sum = vec3(0.0);
     for (int j = 0; j < n.y; ++j) {
-        for (int i = 0; i < n.x; ++i) {
+        bool near_row = j >= row_lo && j <= row_hi;
+        int i_begin = near_row ? 0 : col_lo;
+        int i_end = near_row ? n.x - 1 : col_hi;
+        for (int i = i_begin; i <= i_end; ++i) {
             int cell = i + n.x * j;
             float fold = state[cell].x;
             if (fold == 0.0) continue;
             bool along_y = simffd_fold_axis(i, j, int(params.sheet_policy.y),
                                             params.sheet_policy.z) == 1;
+            // An axis-x cell off the near rows (or an axis-y cell off the near columns) is
+            // outside its window: skip it without evaluating.
+            if (!near_row && !along_y) continue;
             vec3 u = along_y ? params.lattice_y.xyz : params.lattice_x.xyz;
             vec3 w = along_y ? params.lattice_x.xyz : params.lattice_y.xyz;
             sum += simffd_fold_displacement(r - cell_centers[cell].xyz, u, w,

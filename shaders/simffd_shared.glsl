@@ -233,8 +233,11 @@ SIMFFD_FN vec3 simffd_fold_displacement(vec3 d, vec3 u, vec3 v, vec3 n, float h_
 SIMFFD_FN vec4 simffd_spring_correction(vec3 x_v, vec3 x_u, float rest_length, float tau,
                                         bool other_pinned) {
     vec3 d = x_u - x_v;
-    float len = length(d);
     float limit = (1.0f + tau) * rest_length;
+    // Most springs are not over-stretched: decide on squared lengths, so that only the
+    // active ones pay for the square root.
+    if (!(dot(d, d) > limit * limit)) return vec4(0.0f);
+    float len = length(d);
     if (!(len > limit)) return vec4(0.0f);
     float share = other_pinned ? 1.0f : 0.5f;
     return vec4(d * ((len - limit) / len * share), 1.0f);

@@ -20,6 +20,18 @@
 
 #include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
+
+// ASan (GCC: __SANITIZE_ADDRESS__, clang: __has_feature) reserves terabytes of address space.
+#if defined(__SANITIZE_ADDRESS__)
+#define SIMFFD_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SIMFFD_UNDER_ASAN 1
+#endif
+#endif
+#ifndef SIMFFD_UNDER_ASAN
+#define SIMFFD_UNDER_ASAN 0
+#endif
 #include <assimp/LogStream.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -176,7 +188,7 @@ bool write_all(int fd, const void* data, std::size_t size) {
 }
 
 [[noreturn]] void run_child(int fd, const std::string& path, std::size_t memory_bytes) {
-#if !defined(__SANITIZE_ADDRESS__) && !defined(SIMFFD_HAS_ASAN)
+#if !SIMFFD_UNDER_ASAN
     // (ASan reserves terabytes of address space, so the limit only applies without it.)
     if (memory_bytes > 0) {
         rlimit limit{rlim_t(memory_bytes), rlim_t(memory_bytes)};

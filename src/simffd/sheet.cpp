@@ -103,7 +103,9 @@ bool simd_allowed() {
     return allowed;
 }
 
-#if defined(__x86_64__) && defined(__GNUC__)
+// The SIMD kernels use GCC's per-function target pragmas; other compilers (clang builds the
+// fuzzers) take the scalar path, which gives the same bits.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define SIMFFD_SHEET_AVX2 1
 #pragma GCC push_options
 #pragma GCC target("avx2")

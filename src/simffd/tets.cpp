@@ -242,7 +242,9 @@ void apply_scalar(const Lattice& l, const PreparedLattice& p, const MeshView& me
     }
 }
 
-#if defined(__x86_64__) && defined(__GNUC__)
+// The SIMD kernels use GCC's per-function target pragmas; other compilers (clang builds the
+// fuzzers) take the scalar path, which gives the same bits.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define SIMFFD_APPLY_AVX2 1
 
 #pragma GCC push_options
