@@ -10,7 +10,8 @@ add_executable(simffd_robustness_tests
     test_outputs.cpp
     test_reproducibility.cpp)
 target_link_libraries(simffd_robustness_tests PRIVATE simffd_app_test_util GTest::gtest_main)
-target_include_directories(simffd_robustness_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
+target_include_directories(simffd_robustness_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/app
+                                                            ${PROJECT_SOURCE_DIR}/tests/gpu)
 target_compile_options(simffd_robustness_tests PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
 gtest_discover_tests(simffd_robustness_tests DISCOVERY_TIMEOUT 60 TEST_LIST simffd_robustness_test_list NO_PRETTY_VALUES
     PROPERTIES LABELS robustness TIMEOUT 120 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

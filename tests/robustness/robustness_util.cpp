@@ -173,9 +173,4 @@ std::vector<std::string> temp_files(const fs::path& dir) {
     return found;
 }
 
-bool in_ci() {
-    const char* ci = std::getenv("CI");
-    return ci && std::string(ci) == "true";
-}
-
 }  // namespace simffd::robustness

@@ -63,6 +63,4 @@ std::map<std::string, std::string> snapshot(const std::filesystem::path& dir);
 // Paths under `dir` whose name looks like a temporary file (".tmp").
 std::vector<std::string> temp_files(const std::filesystem::path& dir);
 
-bool in_ci();
-
 }  // namespace simffd::robustness

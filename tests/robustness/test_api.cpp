@@ -17,6 +17,7 @@
 #include <simffd/simffd.hpp>
 #include <simffd/vulkan.hpp>
 
+#include "gpu_test_support.hpp"
 #include "robustness_util.hpp"
 
 namespace {
@@ -30,19 +31,7 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 
 enum class Backend { cpu, vulkan };
 
-struct ValidationLog {
-    std::mutex mutex;
-    std::vector<std::string> messages;
-    void add(const std::string& m) {
-        std::lock_guard<std::mutex> lock(mutex);
-        std::fprintf(stderr, "[validation] %s\n", m.c_str());
-        messages.push_back(m);
-    }
-    std::size_t count() {
-        std::lock_guard<std::mutex> lock(mutex);
-        return messages.size();
-    }
-};
+using gpu_test::ValidationLog;  // the GPU suite's: one way of counting messages
 
 Mesh test_mesh(Model model, std::size_t vertices = 400) {
     Mesh m = model == Model::match ? make_matchstick(vertices) : make_sheet(vertices);
@@ -148,8 +137,7 @@ protected:
         try {
             ctx_ = vk::Context::create_headless(options);
         } catch (const vk::NoDeviceError& e) {
-            if (robustness::in_ci()) FAIL() << "no Vulkan device in CI: " << e.what();
-            GTEST_SKIP() << "no Vulkan device: " << e.what();
+            SIMFFD_NO_DEVICE(e);
         }
     }
     void TearDown() override {
