@@ -4,7 +4,8 @@
 // tet come from the rest position (simffd_pick_tet, as the CPU apply_deformation), the
 // deformed position is Σ λ_a·L'[corner_a], the normal normalize(cof(F)·n); both then go
 // through object_to_world and are written as 3 floats each at the caller's stride,
-// leaving every other word of the output untouched.
+// leaving every other word of the output untouched. With smooth normals the world
+// positions also go to a packed array, and normals.comp writes the normals after this.
 #include "simffd_kernel.glsl"
 
 layout(push_constant) uniform PushBlock { ApplyPush pc; };
@@ -13,6 +14,7 @@ layout(std430, binding = SIMFFD_APPLY_REST_LATTICE) readonly buffer RestLattice 
 layout(std430, binding = SIMFFD_APPLY_LATTICE) readonly buffer Lattice { vec4 lattice[]; };
 layout(std430, binding = SIMFFD_APPLY_REST_VERTICES) readonly buffer RestVertices { float rest_vertices[]; };
 layout(std430, binding = SIMFFD_APPLY_OUTPUT) writeonly buffer Output { float words[]; };
+layout(std430, binding = SIMFFD_APPLY_WORLD_POSITIONS) writeonly buffer World { float world[]; };
 
 vec3 load_rest(uint word) {
     return vec3(rest_vertices[word], rest_vertices[word + 1u], rest_vertices[word + 2u]);
@@ -37,7 +39,14 @@ void main() {
              lattice[v.z].xyz * pick.weights.z + lattice[v.w].xyz * pick.weights.w;
     mat3 linear = mat3(params.object_to_world);
     uint out_word = pc.output_base + i * pc.output_stride;
-    store(out_word + pc.position_offset, linear * x + params.object_to_world[3].xyz);
+    vec3 xw = linear * x + params.object_to_world[3].xyz;
+    store(out_word + pc.position_offset, xw);
+    if (pc.write_world != 0u) {
+        uint w = 3u * (pc.first_vertex + i);
+        world[w] = xw.x;
+        world[w + 1u] = xw.y;
+        world[w + 2u] = xw.z;
+    }
 
     if (pc.write_normals != 0u) {
         mat3 rest_edges = simffd_edge_matrix(rest_lattice[v.x].xyz, rest_lattice[v.y].xyz,

@@ -37,11 +37,9 @@ struct SimffdRestLocation {
 };
 
 SimffdRestLocation simffd_locate_rest(vec3 p) {
-    // Lattice::to_grid.
-    vec3 d = p - params.lattice_origin.xyz;
-    vec3 h = params.lattice_cell_size.xyz;
-    vec3 grid = vec3(dot(d, params.lattice_x.xyz) / h.x, dot(d, params.lattice_y.xyz) / h.y,
-                     dot(d, params.lattice_z.xyz) / h.z);
+    // Lattice::to_grid, the one shared function.
+    vec3 grid = simffd_to_grid(p, params.lattice_origin.xyz, params.lattice_x, params.lattice_y,
+                               params.lattice_z);
     ivec3 cell = simffd_cell_of(grid, params.lattice_cells.xyz);
     // Float clamping keeps finite points in range; this keeps NaN ones' indices in range.
     cell = clamp(cell, ivec3(0), params.lattice_cells.xyz - 1);

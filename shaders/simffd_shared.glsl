@@ -10,8 +10,12 @@
 
 #ifdef __cplusplus
 #define SIMFFD_FN inline
+#define SIMFFD_PRECISE
 #else
 #define SIMFFD_FN
+// No contraction into fused multiply-adds and no reassociation: what C++ computes with
+// -ffp-contract=off. Used where a rounding difference would change a discrete choice.
+#define SIMFFD_PRECISE precise
 #endif
 
 const float SIMFFD_PI = 3.14159265358979f;
@@ -39,6 +43,19 @@ SIMFFD_FN bool simffd_is_finite(float x) {
     return (floatBitsToUint(x) & 0x7f800000u) != 0x7f800000u;
 }
 
+// Grid coordinates of a rest point (DESIGN §2): per axis a, ((p − o)·e_a) · (1/h_a), the dot
+// summed x, y, z in that order. `axis_a` holds e_a in xyz and 1/h_a in w (computed once on
+// the host as 1.0f / h_a). Every backend and kernel locates points through this one
+// function with the same operations and rounding, so a vertex exactly on a lattice plane
+// picks the same cell and tetrahedron on the CPU, in its SIMD kernels and on the GPU.
+SIMFFD_FN vec3 simffd_to_grid(vec3 p, vec3 origin, vec4 axis_x, vec4 axis_y, vec4 axis_z) {
+    SIMFFD_PRECISE vec3 d = p - origin;
+    SIMFFD_PRECISE float gx = (d.x * axis_x.x + d.y * axis_x.y + d.z * axis_x.z) * axis_x.w;
+    SIMFFD_PRECISE float gy = (d.x * axis_y.x + d.y * axis_y.y + d.z * axis_y.z) * axis_y.w;
+    SIMFFD_PRECISE float gz = (d.x * axis_z.x + d.y * axis_z.y + d.z * axis_z.z) * axis_z.w;
+    return vec3(gx, gy, gz);
+}
+
 // Tetrahedron and barycentrics of the cell-local point `local` (each in [0,1] inside the
 // cell) for a cell of the given parity (i+j+k)&1. The tet is chosen from the clamped
 // coordinates and the weights are evaluated at the unclamped ones: affine extrapolation
@@ -51,20 +68,25 @@ SIMFFD_FN TetPick simffd_pick_tet(vec3 local, int parity) {
     float uc = clamp(u, 0.0f, 1.0f);
     float vc = clamp(v, 0.0f, 1.0f);
     float wc = clamp(w, 0.0f, 1.0f);
+    // The choice: the four corner-tet tests, each sum in this order on every backend.
+    SIMFFD_PRECISE float s0 = uc + vc + wc;
+    SIMFFD_PRECISE float s1 = uc + vc - wc;
+    SIMFFD_PRECISE float s2 = uc - vc + wc;
+    SIMFFD_PRECISE float s3 = vc + wc - uc;
     TetPick r;
-    if (uc + vc + wc <= 1.0f) {
+    if (s0 <= 1.0f) {
         r.tet = 0;
         r.corners = ivec4(0, 1, 2, 4);
         r.weights = vec4(1.0f - u - v - w, u, v, w);
-    } else if (uc + vc - wc >= 1.0f) {
+    } else if (s1 >= 1.0f) {
         r.tet = 1;
         r.corners = ivec4(3, 1, 2, 7);
         r.weights = vec4(u + v - w - 1.0f, 1.0f - v, 1.0f - u, w);
-    } else if (uc - vc + wc >= 1.0f) {
+    } else if (s2 >= 1.0f) {
         r.tet = 2;
         r.corners = ivec4(5, 1, 4, 7);
         r.weights = vec4(u - v + w - 1.0f, 1.0f - w, 1.0f - u, v);
-    } else if (vc + wc - uc >= 1.0f) {
+    } else if (s3 >= 1.0f) {
         r.tet = 3;
         r.corners = ivec4(6, 2, 4, 7);
         r.weights = vec4(v + w - u - 1.0f, 1.0f - w, 1.0f - v, u);
@@ -119,6 +141,26 @@ SIMFFD_FN vec3 simffd_deform_normal(mat3 rest_edges, mat3 deformed_edges, vec3 n
     if (determinant(rest_edges) < 0.0f) m = -m;
     float len2 = dot(m, m);
     return len2 > 0.0f ? m * inversesqrt(len2) : vec3(0.0f);
+}
+
+// Smooth normals (DESIGN §2): one corner's term of a vertex's normal, the cross product of
+// the corner's two edges (p_next − p, p_prev − p): twice its triangle's area times the
+// triangle's unit normal, so summing the terms weights triangles by area. Written out, with
+// no contraction, so every backend computes the same bits from the same positions.
+SIMFFD_FN vec3 simffd_corner_normal(vec3 p, vec3 next, vec3 prev) {
+    SIMFFD_PRECISE vec3 a = next - p;
+    SIMFFD_PRECISE vec3 b = prev - p;
+    SIMFFD_PRECISE float x = a.y * b.z - a.z * b.y;
+    SIMFFD_PRECISE float y = a.z * b.x - a.x * b.z;
+    SIMFFD_PRECISE float z = a.x * b.y - a.y * b.x;
+    return vec3(x, y, z);
+}
+
+// The unit normal from a vertex's summed corner terms times `orientation` (±1: −1 when the
+// object-to-world map mirrors), or `fallback` where the sum vanishes (no triangle with area).
+SIMFFD_FN vec3 simffd_finish_normal(vec3 sum, float orientation, vec3 fallback) {
+    float len2 = dot(sum, sum);
+    return len2 > 0.0f ? sum * (orientation * inversesqrt(len2)) : fallback;
 }
 
 // Rotation matrix for a rotation vector (axis·angle), Rodrigues' formula.

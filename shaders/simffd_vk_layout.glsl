@@ -59,6 +59,15 @@ const int SIMFFD_APPLY_REST_LATTICE = 1;    // vec4 per lattice vertex
 const int SIMFFD_APPLY_LATTICE = 2;         // vec4 per lattice vertex: the relaxed lattice
 const int SIMFFD_APPLY_REST_VERTICES = 3;   // float[6] per vertex: position, normal; chunk
 const int SIMFFD_APPLY_OUTPUT = 4;          // float words of the output buffer, chunk
+const int SIMFFD_APPLY_WORLD_POSITIONS = 5;  // float[3] per vertex (all): written for normals.comp
+
+// normals.comp — smooth normals per mesh vertex from the world positions apply.comp wrote,
+// gathered over the vertex → corner table (simffd::VertexCorners), one chunk per dispatch.
+const int SIMFFD_NORMALS_OFFSETS = 1;       // uint[vertex_count + 1]
+const int SIMFFD_NORMALS_CORNERS = 2;       // uvec2 (next, prev) per corner, chunk
+const int SIMFFD_NORMALS_POSITIONS = 3;     // float[3] per vertex (all), world space
+const int SIMFFD_NORMALS_REST_VERTICES = 4; // float[6] per vertex: position, normal; chunk
+const int SIMFFD_NORMALS_OUTPUT = 5;        // float words of the output buffer, chunk
 
 // map_forward.comp — arbitrary rest points → world (DESIGN §8), one chunk per dispatch.
 const int SIMFFD_FORWARD_LATTICE = 1;       // vec4 per lattice vertex: the relaxed lattice
@@ -88,9 +97,9 @@ struct InverseGrid {
 // Constant for a whole deformer (set once at construction), std140 uniform block.
 struct GpuParams {
     vec4 lattice_origin;      // xyz: frame origin o
-    vec4 lattice_x;           // xyz: e_x
-    vec4 lattice_y;           // xyz: e_y
-    vec4 lattice_z;           // xyz: e_z
+    vec4 lattice_x;           // xyz: e_x; w: 1/h_x (Lattice::grid_axis)
+    vec4 lattice_y;           // xyz: e_y; w: 1/h_y
+    vec4 lattice_z;           // xyz: e_z; w: 1/h_z
     vec4 lattice_cell_size;   // xyz: h = s / n (Lattice::cell_size)
     ivec4 lattice_cells;      // xyz: n; w: model (0 match, 1 sheet)
     mat4 object_to_world;
@@ -142,7 +151,20 @@ struct ApplyPush {
     uint output_stride;       // words per vertex
     uint position_offset;     // words
     uint normal_offset;       // words
-    uint write_normals;       // 0/1
+    uint write_normals;       // 0/1: cof(F)·n normals (NormalMode::tet)
+    uint first_vertex;        // mesh index of this chunk's first vertex
+    uint write_world;         // 0/1: also write SIMFFD_APPLY_WORLD_POSITIONS (smooth normals)
+};
+
+struct NormalsPush {
+    uint vertex_count;        // vertices in this chunk
+    uint first_vertex;        // mesh index of this chunk's first vertex
+    uint output_base;         // word of this chunk's first vertex in the output binding
+    uint output_stride;       // words per vertex
+    uint normal_offset;       // words
+    float orientation;        // ±1: −1 when object_to_world mirrors
+    uint corner_base;         // corner index of the first corner in this chunk's binding
+    uint pad0;
 };
 
 struct MapPush {

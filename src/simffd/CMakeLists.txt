@@ -8,6 +8,7 @@ add_library(simffd_core
     lattice.cpp
     match.cpp
     mesh.cpp
+    normals.cpp
     relax.cpp
     sheet.cpp
     tets.cpp

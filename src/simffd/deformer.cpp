@@ -11,6 +11,8 @@ namespace simffd {
 
 void validate_settings(const DeformerSettings& s) {
     if (s.model != Model::match && s.model != Model::sheet) throw Error("unknown model");
+    if (s.normals != NormalMode::smooth && s.normals != NormalMode::tet)
+        throw Error("unknown normal mode");
     validate_match_params(s.match);
     validate_sheet_params(s.sheet);
     validate_relax_params(s.relax);
@@ -44,6 +46,7 @@ Binding make_binding(const MeshView& mesh, const DeformerSettings& s) {
     b.springs = build_springs(b.lattice);
     b.pinned = s.model == Model::match ? match_pinned(b.lattice, s.match.anchor)
                                        : std::vector<std::uint8_t>(b.lattice.vertex_count(), 0);
+    if (s.normals == NormalMode::smooth) b.corners = build_vertex_corners(mesh);
     return b;
 }
 
@@ -89,10 +92,14 @@ void CpuDeformer::apply_stage() {
     VertexOutput out;
     out.positions = &stages_.positions[0].x;
     out.position_stride = sizeof(glm::vec3);
-    out.normals = &stages_.normals[0].x;
+    const bool smooth = settings_.normals == NormalMode::smooth;
+    out.normals = smooth ? nullptr : &stages_.normals[0].x;
     out.normal_stride = sizeof(glm::vec3);
     apply_deformation(binding_.lattice, stages_.lattice_relaxed, rest_.view(), out,
                       settings_.object_to_world, settings_.threads);
+    if (smooth)
+        smooth_normals(binding_.corners, stages_.positions, rest_.view(), settings_.object_to_world,
+                       stages_.normals, settings_.threads);
 }
 
 void CpuDeformer::step(const FieldsView& fields, float dt) {

@@ -13,6 +13,7 @@
 #include <simffd/lattice.hpp>
 #include <simffd/match.hpp>
 #include <simffd/mesh.hpp>
+#include <simffd/normals.hpp>
 #include <simffd/relax.hpp>
 #include <simffd/sheet.hpp>
 
@@ -28,6 +29,7 @@ struct DeformerSettings {
     bool explicit_frame = false;     // fit in `frame` (resolution from the model's params)
     Frame frame;
     glm::mat4 object_to_world{1.0f}; // applied on top of the deformation (DESIGN §1)
+    NormalMode normals = NormalMode::smooth;  // how output normals are made (normals.hpp)
     int threads = 0;                 // CPU threads, 0 = hardware concurrency
 };
 
@@ -42,6 +44,7 @@ struct Binding {
     FaceBins faces;
     Springs springs;
     std::vector<std::uint8_t> pinned;  // per lattice vertex
+    VertexCorners corners;             // vertex → triangle corners (smooth normals only)
 };
 // Validates mesh and settings, fits the lattice, bins triangles, builds springs.
 Binding make_binding(const MeshView& mesh, const DeformerSettings& settings);

@@ -5,6 +5,7 @@
 #include <limits>
 #include <string>
 
+#include <simffd/detail/shared_math.hpp>
 #include <simffd/error.hpp>
 
 namespace simffd {
@@ -30,10 +31,12 @@ std::vector<glm::vec3> Lattice::rest_vertices() const {
 }
 
 glm::vec3 Lattice::to_grid(glm::vec3 p) const {
-    glm::vec3 d = p - frame.origin;
-    glm::vec3 h = cell_size();
-    return glm::vec3(glm::dot(d, frame.x) / h.x, glm::dot(d, frame.y) / h.y,
-                     glm::dot(d, frame.z) / h.z);
+    return shared::simffd_to_grid(p, frame.origin, grid_axis(0), grid_axis(1), grid_axis(2));
+}
+
+glm::vec4 Lattice::grid_axis(int a) const {
+    const glm::vec3 axis = a == 0 ? frame.x : (a == 1 ? frame.y : frame.z);
+    return glm::vec4(axis, 1.0f / cell_size()[a]);
 }
 
 void validate_frame(const Frame& f) {

@@ -50,9 +50,13 @@ struct Lattice {
     glm::vec3 cell_center(int i, int j, int k) const;
     // All rest vertices in index order.
     std::vector<glm::vec3> rest_vertices() const;
-    // A rest-space point in grid coordinates: ((p−o)·e_a)·n_a/s_a, so cell (i,j,k) spans
-    // [i,i+1]×[j,j+1]×[k,k+1].
+    // A rest-space point in grid coordinates: ((p−o)·e_a)·(1/h_a), so cell (i,j,k) spans
+    // [i,i+1]×[j,j+1]×[k,k+1]. Computed by the shared simffd_to_grid, exactly as every
+    // apply kernel and shader computes it (a point on a lattice plane lands in the same cell
+    // everywhere).
     glm::vec3 to_grid(glm::vec3 p) const;
+    // Axis a of the grid map: e_a in xyz, 1/h_a in w (what simffd_to_grid takes).
+    glm::vec4 grid_axis(int a) const;
 };
 
 // Throws simffd::Error unless the frame's origin is finite and its axes orthonormal and

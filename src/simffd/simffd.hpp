@@ -10,6 +10,7 @@
 #include <simffd/lattice.hpp>
 #include <simffd/match.hpp>
 #include <simffd/mesh.hpp>
+#include <simffd/normals.hpp>
 #include <simffd/relax.hpp>
 #include <simffd/sheet.hpp>
 #include <simffd/tets.hpp>

@@ -143,7 +143,7 @@ constexpr std::size_t kStreamBytes = std::size_t(8) << 20;
 
 struct PreparedLattice {
     glm::vec3 origin;
-    glm::mat3 world_to_grid;  // rows e_a / h_a
+    glm::vec4 axes[3];  // Lattice::grid_axis: e_a, 1/h_a
     glm::ivec3 cells;
     std::uint32_t corner_step[8];
     std::vector<glm::vec3> world;
@@ -163,8 +163,7 @@ PreparedLattice prepare(const Lattice& l, std::span<const glm::vec3> deformed,
                         const glm::mat4& object_to_world, bool normals, bool records, int threads) {
     PreparedLattice p;
     p.origin = l.frame.origin;
-    const glm::vec3 h = l.cell_size();
-    p.world_to_grid = glm::transpose(glm::mat3(l.frame.x / h.x, l.frame.y / h.y, l.frame.z / h.z));
+    for (int a = 0; a < 3; ++a) p.axes[a] = l.grid_axis(a);
     p.cells = l.cells;
     for (int c = 0; c < 8; ++c) {
         glm::ivec3 o = shared::simffd_corner_offset(c);
@@ -222,7 +221,7 @@ PreparedLattice prepare(const Lattice& l, std::span<const glm::vec3> deformed,
 void apply_scalar(const Lattice& l, const PreparedLattice& p, const MeshView& mesh,
                   const VertexOutput& out, bool normals, std::size_t begin, std::size_t end) {
     for (std::size_t v = begin; v < end; ++v) {
-        const glm::vec3 grid = p.world_to_grid * (mesh.position(v) - p.origin);
+        const glm::vec3 grid = shared::simffd_to_grid(mesh.position(v), p.origin, p.axes[0], p.axes[1], p.axes[2]);
         CellCoords cc = cell_of(l, grid);
         // Float clamping already keeps finite points in range; this keeps NaN ones there.
         cc.cell = glm::clamp(cc.cell, glm::ivec3(0), l.cells - 1);

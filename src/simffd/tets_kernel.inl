@@ -91,9 +91,9 @@ void apply(const Lattice& l, const PreparedLattice& p, const MeshView& mesh, con
            bool normals, std::size_t begin, std::size_t end) {
     const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f), half = _mm256_set1_ps(0.5f);
     const __m256 ox = _mm256_set1_ps(p.origin.x), oy = _mm256_set1_ps(p.origin.y), oz = _mm256_set1_ps(p.origin.z);
-    __m256 g[3][3];  // g[col][row] = world_to_grid[col][row]
-    for (int c = 0; c < 3; ++c)
-        for (int r = 0; r < 3; ++r) g[c][r] = _mm256_set1_ps(p.world_to_grid[c][r]);
+    __m256 g[3][4];  // g[a] = Lattice::grid_axis(a): e_a, 1/h_a
+    for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 4; ++c) g[a][c] = _mm256_set1_ps(p.axes[a][c]);
     const glm::ivec3 last = l.cells - 1;
     const __m256 fmax_x = _mm256_set1_ps(float(last.x)), fmax_y = _mm256_set1_ps(float(last.y)),
                  fmax_z = _mm256_set1_ps(float(last.z));
@@ -132,12 +132,13 @@ void apply(const Lattice& l, const PreparedLattice& p, const MeshView& mesh, con
             load_xyz8_strided(mesh.positions, mesh.position_stride, v, px, py, pz);
             if (normals) load_xyz8_strided(mesh.normals, mesh.normal_stride, v, qx, qy, qz);
         }
-        // grid = world_to_grid · (p − origin), glm's mat3·vec3 order.
+        // simffd_to_grid: ((d.x·e.x + d.y·e.y) + d.z·e.z) · (1/h), per axis.
         const __m256 dx = _mm256_sub_ps(px, ox), dy = _mm256_sub_ps(py, oy), dz = _mm256_sub_ps(pz, oz);
         __m256 grid[3];
-        for (int r = 0; r < 3; ++r)
-            grid[r] = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(g[0][r], dx), _mm256_mul_ps(g[1][r], dy)),
-                                    _mm256_mul_ps(g[2][r], dz));
+        for (int a = 0; a < 3; ++a)
+            grid[a] = _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, g[a][0]), _mm256_mul_ps(dy, g[a][1])),
+                                                  _mm256_mul_ps(dz, g[a][2])),
+                                    g[a][3]);
         // simffd_cell_of: clamp in float, truncate; then the integer clamp of apply_scalar.
         __m256i cx = _mm256_cvttps_epi32(clamp8(grid[0], zero, fmax_x));
         __m256i cy = _mm256_cvttps_epi32(clamp8(grid[1], zero, fmax_y));

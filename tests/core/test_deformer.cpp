@@ -287,6 +287,10 @@ TEST(Deformer, StagesAgreeWithStandAloneFunctions) {
         apply_deformation(b.lattice, st.lattice_relaxed, m.view(), {&p[0].x, 12, &q[0].x, 12},
                           s.object_to_world, 1);
         EXPECT_LE(max_dist(p, st.positions), 1e-6f * bbox_diag(m.positions));
+        if (s.normals == NormalMode::smooth) {  // the same function on the same positions
+            smooth_normals(b.corners, st.positions, m.view(), s.object_to_world, q, 1);
+            EXPECT_TRUE(bit_equal_vec(q, st.normals));
+        }
         EXPECT_LE(max_dist(q, st.normals), 1e-5f);
         for (auto nn : st.normals) ASSERT_NEAR(glm::length(nn), 1.0f, 1e-4f);
 

@@ -377,7 +377,8 @@ TEST_F(Maps, OutsidePointsAreReportedAndExtrapolated) {
 // Point buffers split into several bindings give the same bits as one binding; buffers
 // grow across calls and a smaller call after a larger one reuses them.
 TEST_F(Maps, ChunkedPointBuffersGiveTheSameBits) {
-    const Scenario s = bent_match(12);
+    Scenario s = bent_match(12);
+    s.settings.normals = NormalMode::tet;  // smooth normals bind all world positions at once
     vk::VulkanDeformerOptions tiny;
     tiny.max_binding_bytes = 16384;  // 1024 points a chunk
     vk::VulkanDeformer whole(ctx_, s.mesh.view(), s.settings);

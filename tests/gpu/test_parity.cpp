@@ -110,6 +110,8 @@ StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, 
     out.positions = &e.positions[0].x;
     out.normals = &e.normals[0].x;
     apply_deformation(b.lattice, gpu.lattice_relaxed, mesh, out, s.settings.object_to_world);
+    if (s.settings.normals == NormalMode::smooth)  // from the GPU's own positions
+        smooth_normals(b.corners, gpu.positions, mesh, s.settings.object_to_world, e.normals);
     return e;
 }
 
@@ -153,6 +155,8 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
         stage_error[1] = std::max(
             stage_error[1],
             expect_close("positions", g.positions, e.positions, 1e-5f * size * world_scale));
+        // Smooth normals from the same positions: the same sums in the same order, a few ulps
+        // (a driver's inversesqrt); cof(F) normals: the same formula, 1e-5.
         stage_error[2] =
             std::max(stage_error[2], expect_close("normals", g.normals, e.normals, 1e-5f));
         const StepStats gs = gpu.stats();
@@ -175,8 +179,11 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
         end_to_end_error[1] =
             std::max(end_to_end_error[1], expect_close("end-to-end positions", g.positions,
                                                        c.positions, 5e-5f * size * world_scale));
+        // Smooth normals are position differences over an edge: the end-to-end position
+        // error (5e-5 of the size) over the shortest edges (~1/200 of it) bounds them.
         end_to_end_error[2] = std::max(
-            end_to_end_error[2], expect_close("end-to-end normals", g.normals, c.normals, 5e-4f));
+            end_to_end_error[2], expect_close("end-to-end normals", g.normals, c.normals,
+                                              s.settings.normals == NormalMode::smooth ? 2e-3f : 5e-4f));
         if (::testing::Test::HasFailure()) break;
     }
     const StepStats cs = cpu.stats();
@@ -220,6 +227,7 @@ TEST_F(Parity, SheetRandomAxesGaussianWindow) {
 // the CPU: a ~50k-vertex mesh split into several apply and averaging dispatches.
 TEST_F(Parity, LargeMeshSplitsBindingsIntoChunks) {
     Scenario s = match_scenario(50000);
+    s.settings.normals = NormalMode::tet;  // smooth: the next test (world positions bound whole)
     s.steps = 2;
     s.settings.relax.tau = 1e-4f;
     vk::VulkanDeformerOptions chunked;
@@ -242,6 +250,35 @@ TEST_F(Parity, LargeMeshSplitsBindingsIntoChunks) {
         expect_same_bits(a, b);
     }
     run_parity(ctx_, s, chunked);
+}
+
+
+// Smooth normals with chunked bindings: the corner table is split per vertex chunk (and the
+// chunks further where their corners exceed a binding); the result is the same bits.
+TEST_F(Parity, SmoothNormalsSplitCornerTableIntoChunks) {
+    Scenario s = match_scenario(20000);
+    s.steps = 2;
+    vk::VulkanDeformerOptions chunked;
+    chunked.max_binding_bytes = 256 * 1024;  // world positions (240 kB) still fit whole
+    vk::VulkanDeformer whole(ctx_, s.mesh.view(), s.settings);
+    vk::VulkanDeformer split(ctx_, s.mesh.view(), s.settings, chunked);
+    EXPECT_GT(split.vertex_chunk_count(), 3u);  // by the corners (~1 MB), not the rest vertices
+    StageData a, b;
+    for (int step = 0; step < s.steps; ++step) {
+        const Fields f = fields_for(s, step);
+        whole.step(f.view(), s.dt);
+        split.step(f.view(), s.dt);
+    }
+    whole.read_stages(a);
+    split.read_stages(b);
+    expect_same_bits(a, b);
+}
+
+// cof(F) normals (NormalMode::tet) stage by stage too.
+TEST_F(Parity, TetNormalsStageByStage) {
+    Scenario s = sheet_scenario(2500);
+    s.settings.normals = NormalMode::tet;
+    run_parity(ctx_, s);
 }
 
 }  // namespace

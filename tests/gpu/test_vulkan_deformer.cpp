@@ -61,7 +61,9 @@ TEST_F(VulkanDeformerTest, ResetReturnsToTheRestShape) {
     EXPECT_TRUE(same_bits(g.lattice_relaxed, c.lattice_relaxed));
     expect_close("positions after reset", g.positions, c.positions,
                  1e-6f * object_size(cpu.binding()));
-    expect_close("normals after reset", g.normals, c.normals, 1e-5f);
+    // Smooth normals: cross products of position differences across an edge, so the
+    // positions' rounding (1e-6 of the size) grows by size/edge (about 100 here).
+    expect_close("normals after reset", g.normals, c.normals, 1e-4f);
     EXPECT_EQ(gpu.stats().max_stretch_after, 1.0f);
 }
 
@@ -190,9 +192,14 @@ TEST_F(VulkanDeformerTest, RejectsBadInputAndStaysUsable) {
               std::string::npos);
     const Mesh bigger = make_matchstick(4000);
     tiny.max_binding_bytes = 8192;
+    DeformerSettings tet = match_settings();
+    tet.normals = NormalMode::tet;
+    EXPECT_NE(message_of([&] { vk::VulkanDeformer(ctx_, bigger.view(), tet, tiny); }).find("field array"),
+              std::string::npos);
+    // Smooth normals bind the world positions whole: too large for this cap, said so.
     EXPECT_NE(message_of([&] {
                   vk::VulkanDeformer(ctx_, bigger.view(), match_settings(), tiny);
-              }).find("field array"),
+              }).find("world positions"),
               std::string::npos);
 
     // Still works after all that.

@@ -435,7 +435,8 @@ TEST_P(Api, NonFiniteFieldsEqualAbsentTriangles) {
             ASSERT_GT(std::count(gone.begin(), gone.end(), true), 10);
             ASSERT_LT(reduced.indices.size(), m.indices.size());
 
-            const DeformerSettings s = settings_for(model);
+            DeformerSettings s = settings_for(model);
+            s.normals = NormalMode::tet;  // smooth normals depend on the triangles removed here
             auto a = make(m.view(), s);
             auto b = make(reduced.view(), s);
             for (int step = 0; step < 3; ++step) {

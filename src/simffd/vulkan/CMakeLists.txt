@@ -26,6 +26,7 @@ simffd_embed_spirv(simffd_vulkan
         ${SIMFFD_SHADER_DIR}/relax.comp
         ${SIMFFD_SHADER_DIR}/stats.comp
         ${SIMFFD_SHADER_DIR}/apply.comp
+        ${SIMFFD_SHADER_DIR}/normals.comp
         ${SIMFFD_SHADER_DIR}/map_forward.comp
         ${SIMFFD_SHADER_DIR}/map_inverse.comp
     INCLUDE_DIRS ${SIMFFD_SHADER_DIR})

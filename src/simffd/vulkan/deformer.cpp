@@ -33,6 +33,7 @@
 #include "map_forward_spv.h"
 #include "map_inverse_spv.h"
 #include "match_lattice_spv.h"
+#include "normals_spv.h"
 #include "relax_spv.h"
 #include "sheet_lattice_spv.h"
 #include "stats_spv.h"
@@ -156,9 +157,9 @@ gpu::GpuParams make_params(const Binding& b, const DeformerSettings& s) {
     const bool match = b.model == Model::match;
     gpu::GpuParams p{};
     p.lattice_origin = v4(l.frame.origin);
-    p.lattice_x = v4(l.frame.x);
-    p.lattice_y = v4(l.frame.y);
-    p.lattice_z = v4(l.frame.z);
+    p.lattice_x = l.grid_axis(0);
+    p.lattice_y = l.grid_axis(1);
+    p.lattice_z = l.grid_axis(2);
     p.lattice_cell_size = v4(l.cell_size());
     p.lattice_cells =
         glm::ivec4(l.cells, match ? gpu::SIMFFD_MODEL_MATCH : gpu::SIMFFD_MODEL_SHEET);
@@ -203,11 +204,15 @@ struct VulkanDeformer::Impl {
 
     // Kernels, created once.
     std::unique_ptr<Kernel> average_kernel, drive_kernel, lattice_kernel, relax_kernel,
-        stats_kernel, apply_kernel, forward_kernel, inverse_kernel;
+        stats_kernel, apply_kernel, normals_kernel, forward_kernel, inverse_kernel;
 
     // Built once: parameters, mesh and binding tables.
     Buffer params, face_offsets, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
         spring_neighbours, spring_rest_lengths, pinned, edges, edge_rest_lengths, rest_vertices;
+    // Smooth normals (NormalMode::smooth): the vertex → corner table, and the world positions
+    // apply.comp writes for normals.comp to gather (16-byte placeholders in tet mode).
+    bool smooth_normals = false;
+    Buffer corner_offsets, corners, world_positions;
     // Per-step stage outputs; relaxed[(K−1)%2] holds the relaxed lattice.
     Buffer face_values, drive, state, lattice_deformed, relaxed[2];
     Buffer field_staging, fields;  // host fields: staging → device, both arrays in one buffer
@@ -235,6 +240,8 @@ struct VulkanDeformer::Impl {
     std::vector<gpu::AveragePush> average_pushes;
     std::vector<VkDescriptorSet> apply_sets;
     std::vector<gpu::ApplyPush> apply_pushes;
+    std::vector<VkDescriptorSet> normals_sets;  // empty unless smooth normals are written
+    std::vector<gpu::NormalsPush> normals_pushes;
 
     StageTimings last_timings;
 
@@ -274,6 +281,8 @@ struct VulkanDeformer::Impl {
     void build_static_sets();
     void build_average_sets();
     void build_apply_sets(const VertexBufferTarget& t);
+    // Splits vertex chunks further so that each one's corners fit a binding.
+    std::vector<Chunk> split_by_corners(const std::vector<Chunk>& chunks) const;
     // The caller's target, or the internal buffer's layout: tightly packed position, normal.
     VertexBufferTarget effective_target(const VertexBufferTarget& t) const {
         if (t.buffer) return t;
@@ -339,6 +348,15 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     check_binding_size(binding.springs.edges.size() * sizeof(glm::uvec2), "the spring list");
     check_binding_size(std::max(lattice_vertices * sizeof(glm::vec4), faces * sizeof(glm::vec4)),
                        "the lattice");
+    smooth_normals = settings.normals == NormalMode::smooth;
+    if (smooth_normals) {
+        // Neighbours' positions are read at random: that array is bound whole (the corner
+        // table is bound per chunk of vertices).
+        check_binding_size(vertex_count * 3 * sizeof(float),
+                           "the smooth normals' world positions (NormalMode::tet needs none)");
+        check_binding_size((vertex_count + 1) * sizeof(std::uint32_t),
+                           "the smooth normals' corner offsets (NormalMode::tet needs none)");
+    }
     const VkDeviceSize granule_bytes = kChunkGranule * std::max(kRestVertexBytes, kBinEntryBytes);
     if (max_binding < granule_bytes)
         throw Error("VulkanDeformer: max_binding_bytes " + std::to_string(max_binding) +
@@ -399,6 +417,12 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     stats =
         Buffer(c, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::readback);
     internal_output = Buffer(c, vertex_count * 24, kStorage, MemoryUse::device);
+    const VertexCorners& vc = binding.corners;
+    corner_offsets = Buffer(c, smooth_normals ? bytes(vc.offsets) : 16, kStorage, MemoryUse::device);
+    corners = Buffer(c, smooth_normals ? std::max<VkDeviceSize>(bytes(vc.corners), 16) : 16, kStorage,
+                     MemoryUse::device);
+    world_positions =
+        Buffer(c, smooth_normals ? vertex_count * 3 * sizeof(float) : 16, kStorage, MemoryUse::device);
 
     const Upload uploads[] = {
         {&params, &host_params, sizeof host_params},
@@ -414,6 +438,8 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
         {&edges, sp.edges.data(), bytes(sp.edges)},
         {&edge_rest_lengths, sp.edge_rest_lengths.data(), bytes(sp.edge_rest_lengths)},
         {&rest_vertices, host_rest_vertices.data(), bytes(host_rest_vertices)},
+        {&corner_offsets, vc.offsets.data(), smooth_normals ? bytes(vc.offsets) : 0},
+        {&corners, vc.corners.data(), smooth_normals ? bytes(vc.corners) : 0},
     };
     upload_all(uploads);
 
@@ -452,7 +478,8 @@ void VulkanDeformer::Impl::create_kernels(std::uint32_t wg) {
                                 sizeof(LatticePush), "sheet_lattice");
     relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_OUT, sizeof(RelaxPush), "relax");
     stats_kernel = make(simffd_spv_stats, SIMFFD_STATS_RESULT, sizeof(StatsPush), "stats");
-    apply_kernel = make(simffd_spv_apply, SIMFFD_APPLY_OUTPUT, sizeof(ApplyPush), "apply");
+    apply_kernel = make(simffd_spv_apply, SIMFFD_APPLY_WORLD_POSITIONS, sizeof(ApplyPush), "apply");
+    normals_kernel = make(simffd_spv_normals, SIMFFD_NORMALS_OUTPUT, sizeof(NormalsPush), "normals");
     forward_kernel =
         make(simffd_spv_map_forward, SIMFFD_FORWARD_OUTPUT, sizeof(MapPush), "map_forward");
     inverse_kernel =
@@ -573,6 +600,33 @@ void VulkanDeformer::Impl::build_average_sets() {
     average_pushes = std::move(pushes);
 }
 
+std::vector<Chunk> VulkanDeformer::Impl::split_by_corners(const std::vector<Chunk>& chunks) const {
+    const std::vector<std::uint32_t>& offsets = binding.corners.offsets;
+    // A chunk's corners are bound from an aligned start: up to offset_alignment − 8 bytes more.
+    const auto fits = [&](std::size_t first, std::size_t count) {
+        return VkDeviceSize(offsets[first + count] - offsets[first]) * sizeof(glm::uvec2) +
+                   offset_alignment <= max_binding;
+    };
+    std::vector<Chunk> out;
+    for (const Chunk& c : chunks) {
+        std::size_t first = c.first, left = c.count;
+        while (left > 0) {
+            // Whole granules (the rest-vertex bindings' alignment), as many as fit.
+            std::size_t count = left;
+            while (count > kChunkGranule && !fits(first, count))
+                count = std::max<std::size_t>(kChunkGranule, align_down(count / 2, kChunkGranule));
+            if (!fits(first, count))
+                throw Error("VulkanDeformer: the corners of vertices " + std::to_string(first) +
+                            ".. exceed the " + std::to_string(max_binding) +
+                            "-byte binding limit (NormalMode::tet needs no corner table)");
+            out.push_back({std::uint32_t(first), std::uint32_t(count)});
+            first += count;
+            left -= count;
+        }
+    }
+    return out;
+}
+
 void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested) {
     const VertexBufferTarget t = effective_target(requested);
     const VkDeviceSize extent =
@@ -588,11 +642,14 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
         throw Error("VulkanDeformer: set_output: stride " + std::to_string(t.stride) +
                     " is too large for chunks of " + std::to_string(kChunkGranule) +
                     " vertices within the " + std::to_string(max_binding) + "-byte binding limit");
-    const std::vector<Chunk> chunks = split(vertex_count, per_chunk);
+    std::vector<Chunk> chunks = split(vertex_count, per_chunk);
+    const bool smooth = smooth_normals && t.write_normals;
+    if (smooth) chunks = split_by_corners(chunks);
 
-    DescriptorPool pool = create_pool(device, std::uint32_t(chunks.size()), 4);
-    std::vector<VkDescriptorSet> sets;
+    DescriptorPool pool = create_pool(device, std::uint32_t(chunks.size() * (smooth ? 2 : 1)), 5);
+    std::vector<VkDescriptorSet> sets, smooth_sets;
     std::vector<gpu::ApplyPush> pushes;
+    std::vector<gpu::NormalsPush> smooth_pushes;
     {
         for (const Chunk& chunk : chunks) {
             const VkDeviceSize begin = t.offset + VkDeviceSize(chunk.first) * t.stride;
@@ -604,7 +661,8 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
                                             whole(relaxed_result()),
                                             {rest_vertices.handle(), chunk.first * kRestVertexBytes,
                                              chunk.count * kRestVertexBytes},
-                                            {t.buffer, start, range}};
+                                            {t.buffer, start, range},
+                                            whole(world_positions)};
             detail::write_set(device, set, whole(params), bindings);
             gpu::ApplyPush push{};
             push.vertex_count = chunk.count;
@@ -612,14 +670,41 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
             push.output_stride = t.stride / 4;
             push.position_offset = t.position_offset / 4;
             push.normal_offset = t.normal_offset / 4;
-            push.write_normals = t.write_normals ? 1u : 0u;
+            push.write_normals = t.write_normals && !smooth ? 1u : 0u;
+            push.first_vertex = chunk.first;
+            push.write_world = smooth ? 1u : 0u;
             sets.push_back(set);
             pushes.push_back(push);
+            if (!smooth) continue;
+            VkDescriptorSet normals_set = allocate_set(device, pool, *normals_kernel);
+            const VertexCorners& vc = binding.corners;
+            const VkDeviceSize corner_begin = vc.offsets[chunk.first] * sizeof(glm::uvec2);
+            const VkDeviceSize corner_start = align_down(corner_begin, offset_alignment);
+            const VkDeviceSize corner_end = vc.offsets[chunk.first + chunk.count] * sizeof(glm::uvec2);
+            const BufferRange normals_bindings[] = {whole(corner_offsets),
+                                                    {corners.handle(), corner_start,
+                                                     std::max<VkDeviceSize>(corner_end - corner_start, 16)},
+                                                    whole(world_positions),
+                                                    bindings[2],
+                                                    bindings[3]};
+            detail::write_set(device, normals_set, whole(params), normals_bindings);
+            gpu::NormalsPush normals_push{};
+            normals_push.vertex_count = chunk.count;
+            normals_push.first_vertex = chunk.first;
+            normals_push.output_base = push.output_base;
+            normals_push.output_stride = push.output_stride;
+            normals_push.normal_offset = push.normal_offset;
+            normals_push.orientation = normal_orientation(settings.object_to_world);
+            normals_push.corner_base = std::uint32_t(corner_start / sizeof(glm::uvec2));
+            smooth_sets.push_back(normals_set);
+            smooth_pushes.push_back(normals_push);
         }
     }
     apply_pool = std::move(pool);
     apply_sets = std::move(sets);
     apply_pushes = std::move(pushes);
+    normals_sets = std::move(smooth_sets);
+    normals_pushes = std::move(smooth_pushes);
     vertex_chunks = chunks;
     target = requested;
 }
@@ -638,6 +723,13 @@ void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
         // the words written); the barrier keeps that provably hazard-free.
         if (c > 0) detail::barrier_compute_to_compute(cmd);
         apply_kernel->dispatch(cmd, apply_sets[c], &apply_pushes[c], apply_pushes[c].vertex_count);
+    }
+    if (normals_sets.empty()) return;
+    detail::barrier_compute_to_compute(cmd);  // every world position is written
+    for (std::size_t c = 0; c < normals_sets.size(); ++c) {
+        if (c > 0) detail::barrier_compute_to_compute(cmd);  // chunks' output ranges may overlap
+        normals_kernel->dispatch(cmd, normals_sets[c], &normals_pushes[c],
+                                 normals_pushes[c].vertex_count);
     }
 }
 

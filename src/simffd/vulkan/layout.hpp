@@ -27,7 +27,8 @@ static_assert(sizeof(DrivePush) == 8);
 static_assert(sizeof(LatticePush) == 8);
 static_assert(sizeof(RelaxPush) == 4);
 static_assert(sizeof(StatsPush) == 8);
-static_assert(sizeof(ApplyPush) == 24);
+static_assert(sizeof(ApplyPush) == 32);
+static_assert(sizeof(NormalsPush) == 32);
 static_assert(sizeof(InverseGrid) == 112);
 static_assert(sizeof(MapPush) == 4);
 }  // namespace simffd::vk::gpu
