@@ -4,6 +4,7 @@
 add_executable(simffd_gpu_tests
     test_context.cpp
     test_external_device.cpp
+    test_lattice_planes.cpp
     test_maps.cpp
     test_parity.cpp
     test_vulkan_deformer.cpp)
