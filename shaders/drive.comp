@@ -32,5 +32,5 @@ void main() {
     vec2 s = state[c];
     s.x = simffd_accumulate(s.x, d.x, pc.dt, limit, instantaneous);
     s.y = simffd_accumulate(s.y, d.y, pc.dt, limit, instantaneous);
-    state[c] = s;
+    state[c] = simffd_limit_bend(s, params.accumulate.zw);
 }

@@ -217,6 +217,16 @@ SIMFFD_FN float simffd_accumulate(float state, float drive, float dt, float limi
     return clamp(next, -cap, cap);
 }
 
+// Match only: a cell's bend strains the lattice's fibres across its cross-section, by about
+// |θx|·s_x/(2·h_z) + |θy|·s_y/(2·h_z) at the outer edges (rotation about the cell centre).
+// The state is scaled down, both components together, so that this stays within the limit:
+// `inverse_limits` = (s_x, s_y) / (2·h_z·max_bend_strain), zero for no limit. A thick object
+// (wide cross-section, short cells) thus bends less per cell and never tears the lattice.
+SIMFFD_FN vec2 simffd_limit_bend(vec2 bend, vec2 inverse_limits) {
+    float e = abs(bend.x) * inverse_limits.x + abs(bend.y) * inverse_limits.y;
+    return e > 1.0f ? bend * (1.0f / e) : bend;
+}
+
 // Falloff window across the fold axis, `b` in cells, `f` the half-width in cells.
 SIMFFD_FN float simffd_window(float b, float f, int shape) {
     if (shape == SIMFFD_WINDOW_GAUSSIAN) {

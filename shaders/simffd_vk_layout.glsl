@@ -105,7 +105,8 @@ struct GpuParams {
     mat4 object_to_world;
     mat4 normal_to_world;     // inverse transpose of object_to_world's upper 3x3
     vec4 drive;               // alpha, beta, temperature threshold, pyrolysis threshold
-    vec4 accumulate;          // x: |state| limit (<= 0: none), y: instantaneous (0/1)
+    vec4 accumulate;          // x: |state| limit (<= 0: none), y: instantaneous (0/1),
+                              // zw: match_bend_limits (simffd_limit_bend; 0 for the sheet)
     vec4 sheet_shape;         // lift λ, pull μ, falloff f (cells), 0
     uvec4 sheet_policy;       // window shape, fold-axis policy, seed, 0
     ivec4 match_chain;        // x: anchor slice

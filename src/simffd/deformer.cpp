@@ -119,10 +119,13 @@ void CpuDeformer::step(const FieldsView& fields, float dt) {
         match_drive(lattice, stages_.face_values, settings_.match, stages_.drive);
     else
         sheet_drive(lattice, stages_.face_values, settings_.sheet, stages_.drive);
-    for (std::size_t c = 0; c < stages_.state.size(); ++c)
+    const glm::vec2 bend_limits = is_match ? match_bend_limits(lattice, settings_.match) : glm::vec2(0.0f);
+    for (std::size_t c = 0; c < stages_.state.size(); ++c) {
         for (int a = 0; a < 2; ++a)
             stages_.state[c][a] = shared::simffd_accumulate(stages_.state[c][a], stages_.drive[c][a],
                                                             dt, limit, instantaneous);
+        stages_.state[c] = shared::simffd_limit_bend(stages_.state[c], bend_limits);
+    }
 
     // 3. Lattice deformation, from the rest lattice and the accumulated state.
     if (is_match)

@@ -18,6 +18,8 @@ void validate_match_params(const MatchParams& p) {
     for (float v : {p.alpha, p.beta})
         if (std::abs(v) > kMaxGain) throw Error("match: alpha, beta must be within ±1e6");
     if (p.max_angle < 0.0f) throw Error("match: max_angle must be >= 0 (0 = no clamp)");
+    if (!std::isfinite(p.max_bend_strain) || p.max_bend_strain < 0.0f || p.max_bend_strain > 10.0f)
+        throw Error("match: max_bend_strain must be within 0..10 (0 = no limit)");
     if (int(p.anchor) < 0 || int(p.anchor) > 2) throw Error("match: unknown anchor " + std::to_string(int(p.anchor)));
 }
 
@@ -33,6 +35,12 @@ void match_drive(const Lattice& l, std::span<const glm::vec4> face_values,
         drive[k].y = shared::simffd_drive(f[kPlusY], f[kMinusY], p.alpha, p.beta,
                                           p.temperature_threshold, p.pyrolysis_threshold);
     }
+}
+
+glm::vec2 match_bend_limits(const Lattice& l, const MatchParams& p) {
+    if (!(p.max_bend_strain > 0.0f)) return glm::vec2(0.0f);
+    const float h = l.cell_size().z;
+    return glm::vec2(l.extent.x, l.extent.y) / (2.0f * h * p.max_bend_strain);
 }
 
 glm::vec3 match_rotation_vector(const Lattice& l, glm::vec2 bend) {

@@ -23,6 +23,9 @@ struct MatchParams {
     float temperature_threshold = 550.0f; // K: both faces at least this hot
     float pyrolysis_threshold = 1e-3f;    // 1/s: both faces at least this active
     float max_angle = 0.0f;               // rad per cell and axis; 0 = no clamp
+    // The largest fibre strain one cell's bend may cause across the lattice's cross-section
+    // (simffd_limit_bend): thick objects bend less per cell instead of tearing. 0 = no limit.
+    float max_bend_strain = 0.2f;
     bool instantaneous = false;           // θ = D instead of θ += D·dt (tests, art)
     Anchor anchor = Anchor::start;
 };
@@ -46,6 +49,9 @@ glm::vec3 match_pivot(const Lattice& lattice, int k);
 // rotations about the rest cell centres (DESIGN §4). Each slice moves rigidly.
 void match_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,
                    std::vector<glm::vec3>& deformed);
+
+// (s_x, s_y) / (2·h_z·max_bend_strain), the simffd_limit_bend argument; zero when off.
+glm::vec2 match_bend_limits(const Lattice& lattice, const MatchParams& params);
 
 // The anchor slice index, and a per-lattice-vertex pin mask (1 on the anchor slice).
 int anchor_slice(const Lattice& lattice, Anchor anchor);

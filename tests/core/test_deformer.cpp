@@ -255,6 +255,7 @@ TEST(Deformer, StagesAgreeWithStandAloneFunctions) {
         compute_vertex_normals(m);
         Fields f = model == 0 ? match_fields(m, 2.0f) : sheet_fields(m);
         DeformerSettings s = model == 0 ? match_settings() : sheet_settings();
+        s.match.max_bend_strain = 0.0f;  // the state checked below is the plain accumulation
         CpuDeformer d(m.view(), s);
         d.step(f.view(), 0.5f);
         d.step(f.view(), 0.5f);

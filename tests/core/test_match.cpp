@@ -389,6 +389,7 @@ TEST(MatchDeformer, EndAnchorTurnsStartEnd) {
 
 TEST(MatchDeformer, AngleAccumulatesLinearlyAtConstantFields) {
     MatchRun r;
+    r.settings.match.max_bend_strain = 0.0f;  // the cross-section limit is tested below
     std::vector<StageData> each;
     const float dt = 0.1f;
     r.run(gradient(800, 100, 1, 1), gradient(0.02f, 0.005f, 1, 0), 6, dt, &each);
@@ -410,6 +411,7 @@ TEST(MatchDeformer, InstantaneousModeAndMaxAngle) {
     {
         MatchRun r;
         r.settings.match.instantaneous = true;
+        r.settings.match.max_bend_strain = 0.0f;
         std::vector<StageData> each;
         r.run(gradient(800, 100, 1, 1), uniform(0.01f), 3, 0.5f, &each);
         for (auto& s : each) EXPECT_TRUE(bit_equal_vec(s.state, s.drive));
@@ -417,6 +419,7 @@ TEST(MatchDeformer, InstantaneousModeAndMaxAngle) {
     {
         MatchRun r;
         r.settings.match.max_angle = 0.02f;
+        r.settings.match.max_bend_strain = 0.0f;
         StageData s = r.run(gradient(800, 100, 1, 1), uniform(0.01f), 5, 0.5f);
         bool reached = false;
         for (auto t : s.state) {

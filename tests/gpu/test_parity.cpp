@@ -94,10 +94,13 @@ StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, 
     const bool instantaneous =
         match ? s.settings.match.instantaneous : s.settings.sheet.instantaneous;
     e.state.resize(gpu.drive.size());
-    for (std::size_t c = 0; c < e.state.size(); ++c)
+    const glm::vec2 bend_limits = match ? match_bend_limits(b.lattice, s.settings.match) : glm::vec2(0.0f);
+    for (std::size_t c = 0; c < e.state.size(); ++c) {
         for (int a = 0; a < 2; ++a)
             e.state[c][a] = shared::simffd_accumulate(gpu_previous_state[c][a], gpu.drive[c][a],
                                                       s.dt, limit, instantaneous);
+        e.state[c] = shared::simffd_limit_bend(e.state[c], bend_limits);
+    }
     if (match)
         match_lattice(b.lattice, gpu.state, s.settings.match.anchor, e.lattice_deformed);
     else

@@ -8,6 +8,7 @@ namespace simffd::shared {
 using glm::ivec3;
 using glm::ivec4;
 using glm::mat3;
+using glm::vec2;
 using glm::vec3;
 using glm::vec4;
 using uint = unsigned int;

@@ -175,6 +175,11 @@ gpu::GpuParams make_params(const Binding& b, const DeformerSettings& s) {
     p.accumulate = {match ? s.match.max_angle : s.sheet.max_fold,
                     (match ? s.match.instantaneous : s.sheet.instantaneous) ? 1.0f : 0.0f, 0.0f,
                     0.0f};
+    if (match) {
+        const glm::vec2 limits = match_bend_limits(l, s.match);
+        p.accumulate.z = limits.x;
+        p.accumulate.w = limits.y;
+    }
     p.sheet_shape = {s.sheet.lift, s.sheet.pull, s.sheet.falloff, 0.0f};
     p.sheet_policy = {std::uint32_t(s.sheet.window), std::uint32_t(s.sheet.axis_policy),
                       s.sheet.seed, 0u};
