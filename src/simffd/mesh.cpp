@@ -129,9 +129,16 @@ std::size_t box_surface_vertices(int a, int b, int c) {
            std::size_t(std::max(a - 1, 0)) * std::max(b - 1, 0) * std::max(c - 1, 0);
 }
 
+void check_procedural_size(std::size_t target_vertices, const char* what) {
+    if (target_vertices > kMaxProceduralVertices)
+        throw Error(std::string(what) + ": target_vertices " + std::to_string(target_vertices) +
+                    " is beyond the limit of " + std::to_string(kMaxProceduralVertices));
+}
+
 }  // namespace
 
 Mesh make_matchstick(std::size_t target_vertices) {
+    check_procedural_size(target_vertices, "make_matchstick");
     const float length = 5.0f, width = 0.22f, head = 0.12f;  // cm; head = fraction of length
     // Cross-section m×m quads, m·ratio along the length; pick the largest m that fits.
     const int ratio = 12;
@@ -165,6 +172,7 @@ Mesh make_matchstick(std::size_t target_vertices) {
 }
 
 Mesh make_sheet(std::size_t target_vertices) {
+    check_procedural_size(target_vertices, "make_sheet");
     const float sx = 8.0f, sy = 6.0f, sz = 0.02f;
     int m = 1;
     while (box_surface_vertices(4 * (m + 1), 3 * (m + 1), 1) <= std::max<std::size_t>(target_vertices, 1))

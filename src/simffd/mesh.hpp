@@ -54,13 +54,17 @@ struct Mesh {
 // Area-weighted smooth vertex normals; replaces mesh.normals.
 void compute_vertex_normals(Mesh& mesh);
 
+// Largest `target_vertices` the procedural meshes accept (2^24, about 0.4 GB of mesh).
+inline constexpr std::size_t kMaxProceduralVertices = std::size_t(1) << 24;
+
 // A matchstick lying along +x (head at +x, world up +z): a 5 × 0.22 × 0.22 box (units: cm)
 // whose last 12% swells into a rounded head, a closed solid with about `target_vertices`
-// vertices (at least ~100).
+// vertices (at least ~100). Throws simffd::Error for target_vertices > kMaxProceduralVertices.
 Mesh make_matchstick(std::size_t target_vertices);
 
 // A sheet of paper in the xy plane: 8 × 6 × 0.02 (cm), a closed thin box with about
-// `target_vertices` vertices (at least ~16).
+// `target_vertices` vertices (at least ~16). Throws simffd::Error for target_vertices >
+// kMaxProceduralVertices.
 Mesh make_sheet(std::size_t target_vertices);
 
 }  // namespace simffd

@@ -615,6 +615,22 @@ std::string backend_name(const ::testing::TestParamInfo<Backend>& info) {
 INSTANTIATE_TEST_SUITE_P(Backends, Api, ::testing::Values(Backend::cpu, Backend::vulkan), backend_name);
 INSTANTIATE_TEST_SUITE_P(Backends, VulkanOnly, ::testing::Values(Backend::vulkan), backend_name);
 
+// ---- Procedural meshes (issue 16) ----------------------------------------------------------
+
+// A huge vertex count used to loop forever (the size search overflowed an int): now an
+// Error naming the function and the limit, for both makers, and the limit itself works.
+TEST(ProceduralMeshes, HugeSizesAreRejected) {
+    for (std::size_t n : {SIZE_MAX, SIZE_MAX / 2, kMaxProceduralVertices + 1, std::size_t(1) << 40}) {
+        SCOPED_TRACE(n);
+        EXPECT_TRUE(contains(message_of([&] { make_sheet(n); }), "make_sheet: target_vertices"));
+        EXPECT_TRUE(contains(message_of([&] { make_matchstick(n); }), "make_matchstick: target_vertices"));
+        EXPECT_TRUE(contains(message_of([&] { make_sheet(n); }), "beyond the limit of 16777216"));
+    }
+    EXPECT_NO_THROW(make_sheet(0));
+    EXPECT_NO_THROW(make_matchstick(0));
+    EXPECT_LE(make_sheet(100000).positions.size(), 100000u);
+}
+
 // ---- CPU thread counts (extends tests/core's per-vertex checks) ----------------------------
 
 // Per-triangle fields with "no data" values, the sheet's random fold axes: threads 1, 2 and
