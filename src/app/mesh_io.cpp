@@ -13,6 +13,7 @@
 #include <chrono>
 
 #include <poll.h>
+#include <sys/prctl.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -20,6 +21,8 @@
 
 #include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
+#include <assimp/ParsingUtils.h>
+#include <assimp/fast_atof.h>
 
 // ASan (GCC: __SANITIZE_ADDRESS__, clang: __has_feature) reserves terabytes of address space.
 #if defined(__SANITIZE_ADDRESS__)
@@ -48,6 +51,151 @@ std::string lower_extension(const std::string& path) {
     return ext;
 }
 
+[[noreturn]] void malformed(const std::string& path, const std::string& why) {
+    throw Error("mesh file '" + path + "' is malformed: " + why);
+}
+
+// The OFF header as assimp 5.2's OFF loader reads it: between tokens it skips blanks, line
+// ends and whole '#' comment lines; "OFF" may carry the ST/C/N/4/n prefixes or be missing;
+// counts are read by assimp's own strtoul10 (digits only, modulo 2^32). The same helpers
+// (assimp/ParsingUtils.h, fast_atof.h) parse here, so the guard sees the counts the loader
+// will allocate for.
+void off_header_counts(const std::string& text, unsigned& vertices, unsigned& faces, bool& found) {
+    found = false;
+    const char* car = text.c_str();
+    const char* const end = car + text.size();
+    auto next_token = [&] {
+        Assimp::SkipSpacesAndLineEnd(&car);
+        while (car < end && (*car == '#' || *car == '\n' || *car == '\r')) {
+            Assimp::SkipLine(&car);
+            Assimp::SkipSpacesAndLineEnd(&car);
+        }
+    };
+    next_token();
+    bool has_dimension = false;
+    if (end - car > 2 && car[0] == 'S' && car[1] == 'T') car += 2;
+    if (end - car > 1 && car[0] == 'C') ++car;
+    if (end - car > 1 && car[0] == 'N') ++car;
+    if (end - car > 1 && car[0] == '4') ++car;
+    if (end - car > 1 && car[0] == 'n') {
+        has_dimension = true;
+        ++car;
+    }
+    if (end - car > 3 && car[0] == 'O' && car[1] == 'F' && car[2] == 'F') {
+        car += 3;
+        next_token();
+    } else {
+        has_dimension = false;
+        next_token();
+        if (end - car <= 1 || *car < '0' || *car > '9') return;  // the loader refuses it
+    }
+    if (has_dimension) {
+        Assimp::strtoul10(car, &car);
+        next_token();
+    }
+    next_token();
+    vertices = Assimp::strtoul10(car, &car);
+    next_token();
+    faces = Assimp::strtoul10(car, &car);
+    found = true;
+}
+
+// An ASCII PLY file holds one element per line, in header order, each line with one value
+// per scalar property and, per list property, a count and that many values. assimp's
+// loader does not check: past the end of the file it reuses the last line (a tetrahedron
+// with one face line became one triangle twice), and a short line reads as zeros. A file
+// that promises more than it holds is refused here, naming the first element that is
+// missing or short. Headers this cannot parse are left to assimp.
+void check_ascii_ply(const std::string& path, const std::string& text) {
+    struct Property {
+        bool list = false;
+    };
+    struct Element {
+        std::string name;
+        unsigned long long count = 0;
+        std::vector<Property> properties;
+    };
+    std::vector<Element> elements;
+    std::size_t pos = 0, line_number = 0;
+    auto next_line = [&](std::string& line) {
+        if (pos >= text.size()) return false;
+        std::size_t eol = text.find('\n', pos);
+        if (eol == std::string::npos) eol = text.size();
+        line = text.substr(pos, eol - pos);
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        pos = eol + 1;
+        ++line_number;
+        return true;
+    };
+    std::string line;
+    bool ascii = false, header_done = false;
+    if (!next_line(line) || line != "ply") return;
+    while (next_line(line)) {
+        std::istringstream words(line);
+        std::string keyword;
+        words >> keyword;
+        if (keyword == "end_header") {
+            header_done = true;
+            break;
+        }
+        if (keyword == "format") {
+            std::string format;
+            words >> format;
+            ascii = format == "ascii";
+        } else if (keyword == "element") {
+            Element e;
+            if (!(words >> e.name >> e.count)) return;
+            elements.push_back(e);
+        } else if (keyword == "property") {
+            if (elements.empty()) return;
+            std::string type;
+            words >> type;
+            elements.back().properties.push_back({type == "list"});
+        } else if (keyword != "comment" && keyword != "obj_info" && !keyword.empty()) {
+            return;
+        }
+    }
+    if (!header_done || !ascii) return;
+    auto is_number = [](const std::string& token) {
+        char* end = nullptr;
+        std::strtod(token.c_str(), &end);
+        return end != token.c_str() && *end == '\0';
+    };
+    for (const Element& e : elements) {
+        for (unsigned long long i = 0; i < e.count; ++i) {
+            const std::string where = e.name + " " + std::to_string(i) + " of " + std::to_string(e.count);
+            if (!next_line(line))
+                malformed(path, "its header promises " + std::to_string(e.count) + " " + e.name +
+                                    " elements, but the data ends before " + where);
+            std::istringstream words(line);
+            std::vector<std::string> tokens;
+            for (std::string t; words >> t;) tokens.push_back(t);
+            const std::string at_line = "line " + std::to_string(line_number) + " (" + where + ")";
+            auto too_short = [&] {
+                malformed(path, at_line + " holds " + std::to_string(tokens.size()) +
+                                    " values, fewer than the header's properties need");
+            };
+            std::size_t next = 0;
+            for (const Property& prop : e.properties) {
+                unsigned long need = 1;
+                if (prop.list) {
+                    if (next >= tokens.size()) too_short();
+                    char* end = nullptr;
+                    need = std::strtoul(tokens[next].c_str(), &end, 10);
+                    if (end == tokens[next].c_str() || *end != '\0' || tokens[next][0] == '-')
+                        malformed(path, at_line + " has the list count '" + tokens[next] + "'");
+                    ++next;
+                }
+                for (unsigned long k = 0; k < need; ++k, ++next) {
+                    if (next >= tokens.size()) too_short();
+                    if (!is_number(tokens[next]))
+                        malformed(path, at_line + " holds '" + tokens[next] + "', not a number");
+                }
+            }
+        }
+    }
+}
+
 // Some loaders reserve memory from counts in the file header before reading any data, so
 // a corrupt header (assimp's own invalid/OutOfMemory.off) makes them allocate gigabytes and
 // the kernel kill the process. Every element takes at least a byte of the file: a header
@@ -57,27 +205,39 @@ void check_header_counts(const std::string& path, std::uintmax_t file_size) {
     std::ifstream in(path, std::ios::binary);
     auto too_many = [&](unsigned long long count, const char* what) {
         if (count > file_size)
-            throw Error("mesh file '" + path + "' is malformed: its header promises " +
-                        std::to_string(count) + " " + what + " in " + std::to_string(file_size) +
-                        " bytes");
+            malformed(path, "its header promises " + std::to_string(count) + " " + what + " in " +
+                                std::to_string(file_size) + " bytes");
     };
     if (ext == ".off") {
-        std::string magic;
-        in >> magic;
-        if (magic.find("OFF") == std::string::npos) return;
-        unsigned long long nv = 0, nf = 0;
-        if (in >> nv >> nf) {
+        std::stringstream ss;
+        ss << in.rdbuf();
+        unsigned nv = 0, nf = 0;
+        bool found = false;
+        off_header_counts(ss.str(), nv, nf, found);
+        if (found) {
             too_many(nv, "vertices");
             too_many(nf, "faces");
         }
     } else if (ext == ".ply") {
+        // The header (a binary file's data is not needed); all of an ASCII file.
+        std::string text(std::size_t(std::min<std::uintmax_t>(file_size, 1 << 20)), '\0');
+        in.read(text.data(), std::streamsize(text.size()));
+        text.resize(std::size_t(in.gcount()));
+        const std::size_t header_end = text.find("end_header");
+        if (text.substr(0, header_end).find("format ascii") != std::string::npos && file_size > text.size()) {
+            std::stringstream rest;
+            rest << in.rdbuf();
+            text += rest.str();
+        }
+        std::istringstream lines(text);
         std::string line;
-        while (std::getline(in, line) && line.rfind("end_header", 0) != 0) {
+        while (std::getline(lines, line) && line.rfind("end_header", 0) != 0) {
             std::istringstream words(line);
             std::string keyword, name;
             unsigned long long count = 0;
             if (words >> keyword >> name >> count && keyword == "element") too_many(count, "elements");
         }
+        check_ascii_ply(path, text);
     } else if (ext == ".stl") {
         char header[84] = {};
         in.read(header, 84);
@@ -91,6 +251,66 @@ void check_header_counts(const std::string& path, std::uintmax_t file_size) {
     }
 }
 
+
+std::string vec_text(const aiVector3D& v) {
+    char text[96];
+    std::snprintf(text, sizeof text, "(%g, %g, %g)", double(v.x), double(v.y), double(v.z));
+    return text;
+}
+
+std::string mesh_name(const aiScene& scene, unsigned m) {
+    const aiMesh& am = *scene.mMeshes[m];
+    std::string name = "mesh " + std::to_string(m);
+    if (am.mName.length > 0) name += " ('" + std::string(am.mName.C_Str()) + "')";
+    return name;
+}
+
+// Checks the loader's raw scene: every position finite and within ±kMaxCoordinate, naming
+// the first one that is not (its mesh, its index there, the first face using it and its
+// value). Returns how many triangles the scene holds: each polygon of n >= 3 corners is
+// n − 2 triangles, counted once per node that instances its mesh, as PreTransformVertices
+// emits them; points and lines do not count (they are dropped, as documented).
+std::uint64_t check_raw_scene(const std::string& path, const aiScene& scene) {
+    for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
+        const aiMesh* am = scene.mMeshes[m];
+        if (!am || !am->mVertices) continue;
+        for (unsigned v = 0; v < am->mNumVertices; ++v) {
+            const aiVector3D& p = am->mVertices[v];
+            const bool ok = std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) &&
+                            std::abs(p.x) <= kMaxCoordinate && std::abs(p.y) <= kMaxCoordinate &&
+                            std::abs(p.z) <= kMaxCoordinate;
+            if (ok) continue;
+            std::string used;
+            for (unsigned f = 0; f < am->mNumFaces && used.empty(); ++f)
+                for (unsigned i = 0; i < am->mFaces[f].mNumIndices; ++i)
+                    if (am->mFaces[f].mIndices[i] == v) {
+                        used = ", corner " + std::to_string(i) + " of face " + std::to_string(f);
+                        break;
+                    }
+            const bool finite = std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+            malformed(path, "vertex " + std::to_string(v) + " of " + mesh_name(scene, m) + used + " is " +
+                                vec_text(p) + (finite ? ", beyond ±1e15" : ", not finite") +
+                                ": positions must be finite numbers within ±1e15");
+        }
+    }
+    std::vector<std::uint64_t> per_mesh(scene.mNumMeshes, 0);
+    for (unsigned m = 0; m < scene.mNumMeshes; ++m)
+        if (const aiMesh* am = scene.mMeshes[m])
+            for (unsigned f = 0; f < am->mNumFaces; ++f)
+                if (am->mFaces[f].mNumIndices >= 3) per_mesh[m] += am->mFaces[f].mNumIndices - 2;
+    std::uint64_t total = 0;
+    std::vector<const aiNode*> stack;
+    if (scene.mRootNode) stack.push_back(scene.mRootNode);
+    while (!stack.empty()) {
+        const aiNode* node = stack.back();
+        stack.pop_back();
+        for (unsigned i = 0; i < node->mNumMeshes; ++i)
+            if (node->mMeshes[i] < scene.mNumMeshes) total += per_mesh[node->mMeshes[i]];
+        for (unsigned c = 0; c < node->mNumChildren; ++c)
+            if (node->mChildren[c]) stack.push_back(node->mChildren[c]);
+    }
+    return total;
+}
 
 // The whole import, in whatever process runs it.
 Mesh import_mesh(const std::string& path) {
@@ -128,19 +348,35 @@ Mesh import_mesh(const std::string& path) {
     Assimp::Importer importer;
     // Drop points and lines; keep triangles only.
     importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+    // The file as the loader read it, validated, before any post-processing step.
+    const aiScene* scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
+    auto check_scene = [&] {
+        if (!scene)
+            throw Error("cannot read mesh file '" + path + "': " + importer.GetErrorString());
+        if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)
+            throw Error("mesh file '" + path + "' is incomplete or malformed");
+        if (!assimp_errors.empty()) {
+            while (!assimp_errors.empty() && std::isspace((unsigned char)assimp_errors.back())) assimp_errors.pop_back();
+            malformed(path, assimp_errors);
+        }
+    };
+    check_scene();
+    const std::uint64_t expected_triangles = check_raw_scene(path, *scene);
+    // No aiProcess_FindInvalidData or aiProcess_FindDegenerates: they drop whole meshes
+    // (a NaN vertex) or triangles (a repeated vertex) and only log it. Positions are checked
+    // above; degenerate triangles stay (they are harmless and drive nothing).
     const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                           aiProcess_PreTransformVertices | aiProcess_SortByPType |
-                           aiProcess_ValidateDataStructure | aiProcess_FindDegenerates |
-                           aiProcess_FindInvalidData;
-    const aiScene* scene = importer.ReadFile(path, flags);
-    if (!scene)
-        throw Error("cannot read mesh file '" + path + "': " + importer.GetErrorString());
-    if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)
-        throw Error("mesh file '" + path + "' is incomplete or malformed");
-    if (!assimp_errors.empty()) {
-        while (!assimp_errors.empty() && std::isspace((unsigned char)assimp_errors.back())) assimp_errors.pop_back();
-        throw Error("mesh file '" + path + "' is malformed: " + assimp_errors);
-    }
+                           aiProcess_PreTransformVertices | aiProcess_SortByPType;
+    scene = importer.ApplyPostProcessing(flags);
+    check_scene();
+    // Nothing else may drop geometry unnoticed: the triangles out are the triangles in.
+    std::uint64_t triangles = 0;
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m)
+        if (const aiMesh* am = scene->mMeshes[m])
+            for (unsigned f = 0; f < am->mNumFaces; ++f) triangles += am->mFaces[f].mNumIndices == 3 ? 1 : 0;
+    if (triangles != expected_triangles)
+        malformed(path, "the importer's post-processing kept " + std::to_string(triangles) + " of its " +
+                            std::to_string(expected_triangles) + " triangles");
 
     Mesh mesh;
     for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
@@ -160,6 +396,25 @@ Mesh import_mesh(const std::string& path) {
         }
     }
     if (mesh.indices.empty()) throw Error("mesh file '" + path + "' has no triangles");
+    // Zero-area triangles stay, but a mesh of nothing else has no surface: name the first.
+    bool any_area = false;
+    for (std::size_t t = 0; t + 2 < mesh.indices.size() && !any_area; t += 3) {
+        const glm::vec3 a = mesh.positions[mesh.indices[t]], b = mesh.positions[mesh.indices[t + 1]],
+                        c = mesh.positions[mesh.indices[t + 2]];
+        any_area = glm::length(glm::cross(b - a, c - a)) > 0.0f;
+    }
+    if (!any_area) {
+        const std::uint32_t* i = mesh.indices.data();
+        auto at = [&](int k) {
+            const glm::vec3 p = mesh.positions[i[k]];
+            return "vertex " + std::to_string(i[k]) + " " + vec_text(aiVector3D(p.x, p.y, p.z));
+        };
+        const bool repeated = mesh.positions[i[0]] == mesh.positions[i[1]] || mesh.positions[i[1]] == mesh.positions[i[2]] ||
+                              mesh.positions[i[0]] == mesh.positions[i[2]];
+        malformed(path, "all " + std::to_string(mesh.indices.size() / 3) +
+                            " triangles have zero area; the first, triangle 0, has " + at(0) + ", " + at(1) + ", " +
+                            at(2) + (repeated ? " (identical vertices)" : " (on one line)"));
+    }
     compute_vertex_normals(mesh);
     try {
         validate_mesh(mesh.view());
@@ -187,7 +442,22 @@ bool write_all(int fd, const void* data, std::size_t size) {
     return true;
 }
 
-[[noreturn]] void run_child(int fd, const std::string& path, std::size_t memory_bytes) {
+// CPU seconds the child may use: the wall deadline, rounded up, plus a second.
+rlim_t cpu_limit_seconds(double timeout_seconds) { return rlim_t(std::ceil(timeout_seconds)) + 1; }
+
+[[noreturn]] void run_child(int fd, const std::string& path, pid_t parent, const ImportLimits& limits) {
+    // The child must not outlive the parent (a killed CLI would leave an importer spinning
+    // at 100% CPU forever): the kernel kills it when the thread that forked it ends (that
+    // thread waits in load_mesh until the child is reaped), and if the parent died before
+    // this line ran, the child is already an orphan and stops here.
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(1);
+    // Its own CPU deadline as well, should the parent stop waiting for it (SIGXCPU at the
+    // soft limit, SIGKILL a second later).
+    const rlim_t cpu = cpu_limit_seconds(limits.timeout_seconds);
+    rlimit cpu_limit{cpu, cpu + 1};
+    setrlimit(RLIMIT_CPU, &cpu_limit);
+    const std::size_t memory_bytes = limits.memory_bytes;
 #if !SIMFFD_UNDER_ASAN
     // (ASan reserves terabytes of address space, so the limit only applies without it.)
     if (memory_bytes > 0) {
@@ -246,6 +516,7 @@ Mesh load_mesh(const std::string& path, const ImportLimits& limits) {
     int fds[2];
     if (::pipe(fds) != 0) throw Error("cannot create a pipe to import '" + path + "'");
     std::fflush(nullptr);
+    const pid_t parent = ::getpid();
     const pid_t child = ::fork();
     if (child < 0) {
         ::close(fds[0]);
@@ -254,7 +525,7 @@ Mesh load_mesh(const std::string& path, const ImportLimits& limits) {
     }
     if (child == 0) {
         ::close(fds[0]);
-        run_child(fds[1], path, limits.memory_bytes);
+        run_child(fds[1], path, parent, limits);
     }
     ::close(fds[1]);
 
@@ -291,6 +562,10 @@ Mesh load_mesh(const std::string& path, const ImportLimits& limits) {
         throw Error("mesh file '" + path + "': the importer did not finish within " + seconds +
                     " s (malformed file? SIMFFD_IMPORT_TIMEOUT sets the deadline)");
     }
+    if (WIFSIGNALED(status) && WTERMSIG(status) == SIGXCPU)
+        throw Error("mesh file '" + path + "': the importer used more than " +
+                    std::to_string(cpu_limit_seconds(limits.timeout_seconds)) +
+                    " s of CPU time (malformed file? SIMFFD_IMPORT_TIMEOUT sets the deadline)");
     if (WIFSIGNALED(status))
         throw Error("mesh file '" + path + "': the importer crashed (signal " +
                     std::to_string(WTERMSIG(status)) + "); the file is malformed");

@@ -123,6 +123,80 @@ ProcessResult run_process(const std::vector<std::string>& args, const ProcessOpt
     return r;
 }
 
+int start_process(const std::vector<std::string>& args, const ProcessOptions& options) {
+    std::vector<std::string> env_strings;
+    for (char** e = environ; *e; ++e) {
+        std::string kv = *e;
+        if (!options.env.count(kv.substr(0, kv.find('=')))) env_strings.push_back(kv);
+    }
+    for (auto& [key, value] : options.env)
+        if (value) env_strings.push_back(key + "=" + *value);
+    std::vector<char*> envp, argv;
+    for (auto& s : env_strings) envp.push_back(s.data());
+    envp.push_back(nullptr);
+    std::vector<std::string> args_copy = args;
+    for (auto& a : args_copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const pid_t pid = ::fork();
+    if (pid < 0) return -1;
+    if (pid == 0) {
+        ::setpgid(0, 0);
+        const int null_fd = ::open("/dev/null", O_RDWR);
+        if (null_fd >= 0) {
+            ::dup2(null_fd, STDIN_FILENO);
+            ::dup2(null_fd, STDOUT_FILENO);
+            ::dup2(null_fd, STDERR_FILENO);
+        }
+        ::execve(argv[0], argv.data(), envp.data());
+        ::_exit(127);
+    }
+    ::setpgid(pid, pid);
+    return pid;
+}
+
+namespace {
+// State and parent pid from /proc/PID/stat ("pid (comm) S ppid ..."; comm may hold spaces).
+bool read_stat(int pid, char& state, int& ppid) {
+    const std::string stat = read_bytes("/proc/" + std::to_string(pid) + "/stat");
+    const std::size_t close = stat.rfind(')');
+    if (close == std::string::npos) return false;
+    std::istringstream rest(stat.substr(close + 1));
+    return bool(rest >> state >> ppid);
+}
+}  // namespace
+
+std::vector<int> children_of(int pid) {
+    std::vector<int> found;
+    std::error_code ec;
+    for (auto it = fs::directory_iterator("/proc", ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+        char state = 0;
+        int ppid = 0;
+        if (read_stat(std::stoi(name), state, ppid) && ppid == pid && state != 'Z' && state != 'X')
+            found.push_back(std::stoi(name));
+    }
+    return found;
+}
+
+bool is_alive(int pid) {
+    char state = 0;
+    int ppid = 0;
+    return read_stat(pid, state, ppid) && state != 'Z' && state != 'X';
+}
+
+std::string process_limit(int pid, const std::string& name) {
+    std::istringstream lines(read_bytes("/proc/" + std::to_string(pid) + "/limits"));
+    for (std::string line; std::getline(lines, line);)
+        if (line.rfind(name, 0) == 0) {
+            std::istringstream words(line.substr(name.size()));
+            std::string soft, hard;
+            words >> soft >> hard;
+            return soft + " " + hard;
+        }
+    return "";
+}
+
 ProcessResult simffd(std::vector<std::string> args, ProcessOptions options) {
     args.insert(args.begin(), SIMFFD_CLI_PATH);
     if (!options.env.count("SIMFFD_IMPORT_TIMEOUT")) options.env["SIMFFD_IMPORT_TIMEOUT"] = "10";

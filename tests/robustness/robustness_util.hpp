@@ -35,6 +35,17 @@ struct ProcessOptions {
 // Runs `args` (args[0] is the executable) and waits at most timeout_seconds (then kills it).
 ProcessResult run_process(const std::vector<std::string>& args, const ProcessOptions& options = {});
 
+// Starts `args` without waiting: stdin/stdout/stderr on /dev/null, its own process group,
+// the environment as run_process builds it. Returns the pid, or -1.
+int start_process(const std::vector<std::string>& args, const ProcessOptions& options = {});
+
+// Pids of the live (not zombie) processes whose parent is `pid`, from /proc.
+std::vector<int> children_of(int pid);
+// Whether `pid` is a live process (exists and is not a zombie).
+bool is_alive(int pid);
+// A line of /proc/PID/limits, e.g. "Max cpu time", as "soft hard" ("" when unreadable).
+std::string process_limit(int pid, const std::string& name);
+
 // The built CLI with these arguments; the import deadline is short (SIMFFD_IMPORT_TIMEOUT)
 // unless the options set it.
 ProcessResult simffd(std::vector<std::string> args, ProcessOptions options = {});

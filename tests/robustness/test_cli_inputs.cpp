@@ -3,16 +3,23 @@
 // the PLY header that makes assimp loop forever, bad scene JSON and bad options. Each must
 // end within a time bound with a clear message on stderr and the documented exit code
 // (1 error, 2 usage), no crash, no leftover process and no output written.
+#include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <random>
+#include <thread>
 #include <string>
 #include <vector>
+
+#include <sys/prctl.h>
+#include <sys/wait.h>
 
 #include <gtest/gtest.h>
 
 #include <simffd/mesh.hpp>
 
 #include "app_test_util.hpp"
+#include "mesh_io.hpp"
 #include "robustness_util.hpp"
 
 namespace {
@@ -108,18 +115,166 @@ TEST_F(CliMeshFiles, Ply) {
     expect_mesh_rejected(file("nan.ply", header3 + "0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n"), "mesh file", out());
 }
 
+// Issue 16: what the importer would drop silently is an error. An OBJ of 726 triangles in
+// three material groups, one face of the first group using a NaN vertex: assimp's
+// FindInvalidData removed the whole group (only logging it) and the run went on with the 4
+// triangles of the other two, exit 0. Now: exit 1, naming the vertex, its face and value.
+std::string grid_obj(int groups_with_nan) {
+    std::string text;
+    int base = 0;
+    auto grid = [&](const char* material, float x0, int n) {
+        text += std::string("usemtl ") + material + "\n";
+        for (int j = 0; j <= n; ++j)
+            for (int i = 0; i <= n; ++i) text += "v " + std::to_string(x0 + i) + " " + std::to_string(j) + " 0\n";
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                const int a = base + j * (n + 1) + i + 1, b = a + 1, c = a + n + 1, d = c + 1;
+                text += "f " + std::to_string(a) + " " + std::to_string(b) + " " + std::to_string(d) + "\n";
+                text += "f " + std::to_string(a) + " " + std::to_string(d) + " " + std::to_string(c) + "\n";
+            }
+        base += (n + 1) * (n + 1);
+    };
+    grid("a", 0.0f, 19);  // 722 triangles
+    if (groups_with_nan) {
+        text += "v nan 0 0\n";
+        ++base;
+        text += "f 1 2 " + std::to_string(base) + "\n";
+    }
+    grid("b", 100.0f, 1);
+    grid("c", 200.0f, 1);
+    return text;
+}
+
+TEST_F(CliMeshFiles, InvalidVerticesAreNamedNotDropped) {
+    // The same file without the NaN face is fine: 726 triangles.
+    EXPECT_EQ(app::load_mesh(file("grid.obj", grid_obj(0)).string()).indices.size(), 3u * 726u);
+    expect_mesh_rejected(file("nan_group.obj", grid_obj(1)), "of face 722 is (nan, 0, 0), not finite", out());
+    expect_mesh_rejected(file("inf.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -inf 0\nf 1 2 3\nf 1 2 4\n"),
+                         "corner 2 of face 1 is (0, -inf, 0), not finite", out());
+    expect_mesh_rejected(file("beyond.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                            "property float y\nproperty float z\nelement face 1\n"
+                                            "property list uchar int vertex_indices\nend_header\n"
+                                            "0 0 0\n1 0 0\n0 2e15 0\n3 0 1 2\n"),
+                         "vertex 2 of mesh 0, corner 2 of face 0 is (0, 2e+15, 0), beyond ±1e15", out());
+    // Identical vertices: FindDegenerates turned the triangle into a point, which was
+    // dropped ("No meshes remaining"). Now the message names the triangle and its vertices.
+    expect_mesh_rejected(file("identical.obj", "v 1 2 3\nv 1 2 3\nv 1 2 3\nf 1 2 3\n"),
+                         "all 1 triangles have zero area; the first, triangle 0, has vertex 0 (1, 2, 3), vertex 0 "
+                         "(1, 2, 3), vertex 0 (1, 2, 3) (identical vertices)", out());
+    expect_mesh_rejected(file("collinear.stl", "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+                                               "vertex 2 0 0\nendloop\nendfacet\nendsolid s\n"),
+                         "(on one line)", out());
+    // A degenerate triangle beside real ones is kept, not dropped (it drives nothing).
+    const Mesh m = app::load_mesh(
+        file("one_degenerate.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 0\nf 1 2 3\nf 1 2 4\n").string());
+    EXPECT_EQ(m.indices.size(), 6u);
+}
+
+// An ASCII PLY that promises more than it holds: assimp reused the last line past the end
+// (a tetrahedron with one face line came back as that triangle twice) and read a short line
+// as zeros. Refused, naming the first missing or short element.
+TEST_F(CliMeshFiles, AsciiPlyThatPromisesMoreThanItHolds) {
+    const std::string tet = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                            "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
+                            "0 0 0\n1 0 0\n0 1 0\n0 0 1\n";
+    const std::string faces = "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+    EXPECT_EQ(app::load_mesh(file("tet.ply", tet + faces).string()).indices.size(), 12u);
+    std::string crlf;
+    for (char c : tet + faces) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+    EXPECT_EQ(app::load_mesh(file("tet_crlf.ply", crlf).string()).indices.size(), 12u);
+    expect_mesh_rejected(file("one_face.ply", tet + "3 0 2 1\n"),
+                         "its header promises 4 face elements, but the data ends before face 1 of 4", out());
+    expect_mesh_rejected(file("no_faces.ply", tet), "the data ends before face 0 of 4", out());
+    expect_mesh_rejected(file("three_vertices.ply", tet.substr(0, tet.size() - 6)),
+                         "the data ends before vertex 3 of 4", out());
+    expect_mesh_rejected(file("short_vertex.ply", tet.substr(0, tet.size() - 6) + "0 0\n" + faces),
+                         "line 13 (vertex 3 of 4) holds 2 values, fewer than the header's properties need", out());
+    expect_mesh_rejected(file("short_face.ply", tet + "3 0 2 1\n3 0 1\n3 0 3 2\n3 1 2 3\n"),
+                         "line 15 (face 1 of 4) holds 3 values", out());
+    expect_mesh_rejected(file("word.ply", tet + "3 0 2 1\n3 0 1 x\n3 0 3 2\n3 1 2 3\n"),
+                         "line 15 (face 1 of 4) holds 'x', not a number", out());
+    expect_mesh_rejected(file("blank.ply", tet + "3 0 2 1\n\n\n3 0 3 2\n3 1 2 3\n"), "line 15 (face 1 of 4) holds 0 values",
+                         out());
+}
+
+// The count guard reads the OFF header the way assimp's loader does: a comment line before
+// the counts used to skip it, and this 33-byte file made the importer take 2.35 GB.
+TEST_F(CliMeshFiles, OffCountGuardSkipsCommentsLikeTheLoader) {
+    expect_mesh_rejected(file("comment.off", "OFF\n# a comment\n100000000 100000000 0\n"),
+                         "its header promises 100000000 vertices in 38 bytes", out());
+    expect_mesh_rejected(file("comments.off", "# first\n\nOFF # trailing\n#\n\n  # more\n3 100000000 0\n0 0 0\n"),
+                         "its header promises 100000000 faces", out());
+    expect_mesh_rejected(file("prefixed.off", "NOFF\n# c\n200000000 1 0\n"), "promises 200000000 vertices", out());
+    expect_mesh_rejected(file("headerless.off", "# no magic\n300000000 1 0\n"), "promises 300000000 vertices", out());
+    // strtoul10 wraps modulo 2^32, as the loader's does: 4294967396 is 100 vertices there.
+    expect_mesh_rejected(file("wrapped.off", "OFF\n#\n4294967396 1 0\n"), "promises 100 vertices", out());
+    EXPECT_EQ(app::load_mesh(file("ok.off", "OFF\n# a triangle\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").string())
+                  .indices.size(), 3u);
+}
+
 // tests/fuzz found that this header makes assimp's PLY loader loop forever: the import's
 // deadline (SIMFFD_IMPORT_TIMEOUT, here 2 s) turns it into an error, the importer process
 // is killed, and the CLI exits 1.
+const std::string kPlyThatHangsAssimp =
+    "ply\nformat ascii \nproperty float y\nproperty float z\nelement face 1\n"
+    "property list uchar int vevtex_indi1.0\nelement" + std::string(100, 'i') +
+    " vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+    "property list uchar int texcoordndices\x8a" "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 N\n";
+
 TEST_F(CliMeshFiles, PlyHeaderThatHangsAssimpHitsTheDeadline) {
-    const std::string hang = "ply\nformat ascii \nproperty float y\nproperty float z\nelement face 1\n"
-                             "property list uchar int vevtex_indi1.0\nelement" + std::string(100, 'i') +
-                             " vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
-                             "property list uchar int texcoordndices\x8a" "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 N\n";
     ProcessOptions o;
     o.env["SIMFFD_IMPORT_TIMEOUT"] = "2";
     o.timeout_seconds = 60;
-    expect_mesh_rejected(file("hang.ply", hang), "the importer did not finish within 2 s", out(), 20.0, o);
+    expect_mesh_rejected(file("hang.ply", kPlyThatHangsAssimp), "the importer did not finish within 2 s", out(), 20.0, o);
+}
+
+// Issue 16: the importer child used to outlive a killed CLI, spinning forever. Now it has a
+// CPU limit of its own (the deadline + 1 s, seen in /proc/PID/limits) and dies with its
+// parent. The test process is a subreaper, so the orphaned child becomes its own child and
+// its end is observed with waitpid, not guessed from timing; 10 s is a generous bound for
+// the kernel's delivery of the parent-death signal.
+TEST_F(CliMeshFiles, ImporterDiesWithAKilledCli) {
+    ASSERT_EQ(::prctl(PR_SET_CHILD_SUBREAPER, 1), 0);
+    struct Unreap {
+        ~Unreap() { ::prctl(PR_SET_CHILD_SUBREAPER, 0); }
+    } unreap;
+    ProcessOptions o;
+    o.env["SIMFFD_IMPORT_TIMEOUT"] = "60";
+    const fs::path mesh = file("hang.ply", kPlyThatHangsAssimp);
+    const int cli = robustness::start_process({SIMFFD_CLI_PATH, "run", "--mesh", mesh.string(), "--backend", "cpu",
+                                               "--no-render", "--frames", "1", "-q", "--out", out().string()}, o);
+    ASSERT_GT(cli, 0);
+    using Clock = std::chrono::steady_clock;
+    std::vector<int> importer;
+    for (auto until = Clock::now() + std::chrono::seconds(20); importer.empty() && Clock::now() < until;) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        importer = robustness::children_of(cli);
+    }
+    if (importer.empty()) ::kill(-cli, SIGKILL);
+    ASSERT_EQ(importer.size(), 1u) << "the CLI started no importer process";
+    const int child = importer[0];
+    // The child sets its limit right after fork: wait for it (or give up after 5 s).
+    std::string cpu_limit;
+    for (auto until = Clock::now() + std::chrono::seconds(5); Clock::now() < until;) {
+        cpu_limit = robustness::process_limit(child, "Max cpu time");
+        if (cpu_limit.rfind("unlimited", 0) != 0) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    EXPECT_EQ(cpu_limit, "61 62") << "the importer's RLIMIT_CPU (soft, hard)";
+    EXPECT_TRUE(robustness::is_alive(child)) << "the importer must still be hanging when its parent is killed";
+
+    ASSERT_EQ(::kill(cli, SIGKILL), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(cli, &status, 0), cli);
+    bool gone = false;
+    for (auto until = Clock::now() + std::chrono::seconds(10); !gone && Clock::now() < until;) {
+        gone = ::waitpid(child, &status, WNOHANG) == child || !robustness::is_alive(child);
+        if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    EXPECT_TRUE(gone) << "the importer (pid " << child << ") outlived the killed CLI";
+    ::kill(child, SIGKILL);  // (when it did: nothing may outlive the test)
+    ::waitpid(child, &status, 0);
+    EXPECT_FALSE(fs::exists(out()));
 }
 
 TEST_F(CliMeshFiles, ImportTimeoutVariableIsValidated) {
