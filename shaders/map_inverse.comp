@@ -6,7 +6,7 @@
 // around it until one lists a tet; best candidate by simffd_better_candidate (largest
 // smallest barycentric, ties to the lowest tet index — independent of visit order); inside
 // when that is >= SIMFFD_INSIDE_TOLERANCE. Output: (rest position, inside 1/0); a
-// non-finite point gives (NaN, 0).
+// non-finite point gives (NaN, 0); a far point is pulled back first (finite, outside).
 #include "simffd_kernel.glsl"
 
 layout(push_constant) uniform PushBlock { MapPush pc; };
@@ -50,13 +50,27 @@ void main() {
     uint i = simffd_invocation_index();
     if (i >= pc.point_count) return;
     vec3 world = vec3(points[3u * i], points[3u * i + 1u], points[3u * i + 2u]);
-    p = (grid.world_to_object * vec4(world, 1.0)).xyz;
-    if (!(simffd_is_finite(p.x) && simffd_is_finite(p.y) && simffd_is_finite(p.z))) {
+    if (!(simffd_is_finite(world.x) && simffd_is_finite(world.y) && simffd_is_finite(world.z))) {
         result[i] = vec4(uintBitsToFloat(0x7fc00000u), uintBitsToFloat(0x7fc00000u),
                          uintBitsToFloat(0x7fc00000u), 0.0);
         return;
     }
+    p = (grid.world_to_object * vec4(world, 1.0)).xyz;
     ivec3 res = grid.grid_resolution.xyz;
+    // Far points, as InverseMap::map: pulled back towards the grid box's centre to
+    // Chebyshev distance kFarReach (1e4) half-extents, and outside.
+    vec3 half_size = 0.5 * (grid.grid_cell_size.xyz * vec3(res));
+    vec3 c = grid.grid_origin.xyz + half_size;
+    float reach = 1e4 * max(max(half_size.x, half_size.y), half_size.z);
+    vec3 d = p - c;
+    bool overflowed = !(simffd_is_finite(p.x) && simffd_is_finite(p.y) && simffd_is_finite(p.z));
+    if (overflowed) {
+        const float s = 7.888609052210118e-31;  // 2^-100
+        d = (grid.world_to_object * vec4(world * s, s)).xyz - c * s;
+    }
+    float m = max(max(abs(d.x), abs(d.y)), abs(d.z));
+    bool far = overflowed || m > reach;
+    if (far) p = m > 0.0 ? c + d * (reach / m) : c;
     ivec3 g = simffd_cell_of((p - grid.grid_origin.xyz) / grid.grid_cell_size.xyz, res);
     g = clamp(g, ivec3(0), res - 1);  // a huge point's float → int conversion stays in range
 
@@ -83,5 +97,5 @@ void main() {
     uvec4 v = tet_vertices[best_tet];
     vec3 rest = rest_lattice[v.x].xyz * best_weights.x + rest_lattice[v.y].xyz * best_weights.y +
                 rest_lattice[v.z].xyz * best_weights.z + rest_lattice[v.w].xyz * best_weights.w;
-    result[i] = vec4(rest, best_min >= SIMFFD_INSIDE_TOLERANCE ? 1.0 : 0.0);
+    result[i] = vec4(rest, !far && best_min >= SIMFFD_INSIDE_TOLERANCE ? 1.0 : 0.0);
 }

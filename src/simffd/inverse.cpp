@@ -27,9 +27,55 @@ void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deform
     apply_deformation(lattice, deformed, points, out, object_to_world, threads);
 }
 
+namespace {
+
+// A tet or transform is singular when |det| is below this fraction of the product of its
+// column lengths (1 for orthogonal columns): a tolerance relative to the scale, so a
+// lattice at 1e14 or 1e-14 is as usable as one at 1.
+constexpr double kSingular = 1e-10;
+
+bool singular(const glm::dmat3& m) {
+    const double scale = glm::length(m[0]) * glm::length(m[1]) * glm::length(m[2]);
+    const double det = glm::determinant(m);
+    return !(std::isfinite(det) && std::isfinite(scale) && scale > 0.0 && std::abs(det) > kSingular * scale);
+}
+
+bool finite_matrix(const glm::mat3& m) {
+    for (int c = 0; c < 3; ++c)
+        for (int r = 0; r < 3; ++r)
+            if (!std::isfinite(m[c][r])) return false;
+    return true;
+}
+
+// world_to_object, computed in double; object_to_world must be finite and invertible.
+glm::mat4 checked_inverse(const glm::mat4& m) {
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r)
+            if (!std::isfinite(m[c][r]))
+                throw Error("InverseMap: object_to_world must be finite (element [" + std::to_string(c) + "][" +
+                            std::to_string(r) + "] is " + std::to_string(m[c][r]) + ")");
+    const glm::dmat4 d(m);
+    if (singular(glm::dmat3(d)))
+        throw Error("InverseMap: object_to_world is singular (its 3×3 part has a zero or relatively tiny "
+                    "determinant): there is no world → rest map");
+    const glm::dmat4 inverse = glm::inverse(d);
+    const glm::dmat4 round_trip = d * inverse;
+    glm::mat4 result(1.0f);
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r) {
+            const double expect = c == r ? 1.0 : 0.0;
+            result[c][r] = float(inverse[c][r]);
+            if (!std::isfinite(result[c][r]) || !(std::abs(round_trip[c][r] - expect) <= 1e-6))
+                throw Error("InverseMap: object_to_world is singular or too ill-conditioned to invert in float");
+        }
+    return result;
+}
+
+}  // namespace
+
 InverseMap::InverseMap(const Lattice& l, std::span<const glm::vec3> deformed,
                        const glm::mat4& object_to_world)
-    : world_to_object_(glm::inverse(object_to_world)), rest_(l.rest_vertices()) {
+    : world_to_object_(checked_inverse(object_to_world)), rest_(l.rest_vertices()) {
     if (deformed.size() != l.vertex_count())
         throw Error("InverseMap: deformed lattice size does not match the lattice");
     const std::size_t tets = l.cell_count() * kTetsPerCell;
@@ -52,10 +98,17 @@ InverseMap::InverseMap(const Lattice& l, std::span<const glm::vec3> deformed,
                                     d = deformed[v[3]];
                     const glm::mat3 edges(b - a, c - a, d - a);
                     // A flat tet contains nothing: a zero inverse, and it is in no grid cell.
-                    const float det = glm::determinant(edges);
-                    const bool ok = det != 0.0f && shared::simffd_is_finite(det);
+                    // Flat relative to its own size (kSingular), with the inverse taken in
+                    // double: a float determinant overflows at 1e13 and underflows at 1e-13.
+                    const glm::dmat3 edges_d(edges);
+                    glm::mat3 inverse(0.0f);
+                    bool ok = !singular(edges_d);
+                    if (ok) {
+                        inverse = glm::mat3(glm::inverse(edges_d));
+                        ok = finite_matrix(inverse);
+                    }
                     x0_.push_back(a);
-                    inverse_edges_.push_back(ok ? glm::inverse(edges) : glm::mat3(0.0f));
+                    inverse_edges_.push_back(ok ? inverse : glm::mat3(0.0f));
                     vertices_.push_back(v);
                     lo_box.push_back(glm::min(glm::min(a, b), glm::min(c, d)));
                     hi_box.push_back(glm::max(glm::max(a, b), glm::max(c, d)));
@@ -67,13 +120,18 @@ InverseMap::InverseMap(const Lattice& l, std::span<const glm::vec3> deformed,
                     }
                 }
     if (!any_usable) lo = hi = glm::vec3(0.0f);
-    // About two tets per grid cell, proportioned like the deformed lattice's box.
-    const glm::vec3 size = glm::max(hi - lo, glm::vec3(1e-6f * std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z, 1e-6f})));
-    const float volume = size.x * size.y * size.z;
-    const float cell = std::cbrt(volume / std::max<float>(1.0f, float(tets) / 2.0f));
-    grid_res_ = glm::clamp(glm::ivec3(glm::ceil(size / cell)), glm::ivec3(1), glm::ivec3(256));
+    // About two tets per grid cell, proportioned like the deformed lattice's box; every
+    // extent at least 1e-6 of the largest (1 when the box is a point). In double: the
+    // volume of a box of 1e14 overflows a float, one of 1e-14 underflows.
+    const glm::dvec3 extent = glm::dvec3(hi) - glm::dvec3(lo);
+    const double largest = std::max({extent.x, extent.y, extent.z});
+    const glm::dvec3 size = glm::max(extent, glm::dvec3(largest > 0.0 ? 1e-6 * largest : 1.0));
+    const double volume = size.x * size.y * size.z;
+    const double cell = std::cbrt(volume / std::max(1.0, double(tets) / 2.0));
+    const glm::dvec3 res = glm::clamp(glm::ceil(size / cell), glm::dvec3(1.0), glm::dvec3(256.0));
+    grid_res_ = glm::ivec3(res);
     grid_lo_ = lo;
-    grid_cell_ = size / glm::vec3(grid_res_);
+    grid_cell_ = glm::vec3(size / res);
     auto grid_index = [&](glm::ivec3 g) { return std::size_t(g.x + grid_res_.x * (g.y + grid_res_.y * g.z)); };
     auto grid_of = [&](glm::vec3 p) { return shared::simffd_cell_of((p - grid_lo_) / grid_cell_, grid_res_); };
     const std::size_t cells = std::size_t(grid_res_.x) * grid_res_.y * grid_res_.z;
@@ -153,15 +211,36 @@ InverseMap::Hit InverseMap::locate(glm::vec3 p, bool& inside) const {
     return best;
 }
 
+namespace {
+bool finite3(glm::vec3 v) {
+    return shared::simffd_is_finite(v.x) && shared::simffd_is_finite(v.y) && shared::simffd_is_finite(v.z);
+}
+}  // namespace
+
 bool InverseMap::map(glm::vec3 world_point, glm::vec3& rest_point) const {
-    const glm::vec3 p = glm::vec3(world_to_object_ * glm::vec4(world_point, 1.0f));
-    if (!(shared::simffd_is_finite(p.x) && shared::simffd_is_finite(p.y) &&
-          shared::simffd_is_finite(p.z))) {
+    if (!finite3(world_point)) {
         rest_point = glm::vec3(std::numeric_limits<float>::quiet_NaN());
         return false;
     }
+    glm::vec3 p = glm::vec3(world_to_object_ * glm::vec4(world_point, 1.0f));
+    // Far points (kFarReach; shaders/map_inverse.comp does the same, in the same order):
+    // pulled back towards the grid box's centre c to Chebyshev distance `reach`, outside.
+    const glm::vec3 half = 0.5f * (grid_cell_ * glm::vec3(grid_res_));
+    const glm::vec3 c = grid_lo_ + half;
+    const float reach = kFarReach * std::max(std::max(half.x, half.y), half.z);
+    glm::vec3 d = p - c;
+    if (!finite3(p)) {
+        // A finite world point whose object-space image overflows: its direction from c,
+        // computed at 2^-100 scale (exact powers of two).
+        const float s = 0x1p-100f;
+        d = glm::vec3(world_to_object_ * glm::vec4(world_point * s, s)) - c * s;
+    }
+    const float m = std::max(std::max(std::abs(d.x), std::abs(d.y)), std::abs(d.z));
+    const bool far = !finite3(p) || m > reach;
+    if (far) p = m > 0.0f ? c + d * (reach / m) : c;
     bool inside = false;
     const Hit h = locate(p, inside);
+    if (far) inside = false;
     const glm::uvec4 v = vertices_[h.tet];
     rest_point = rest_[v[0]] * h.weights[0] + rest_[v[1]] * h.weights[1] +
                  rest_[v[2]] * h.weights[2] + rest_[v[3]] * h.weights[3];

@@ -15,6 +15,7 @@ namespace simffd {
 
 // Forward: rest points → world, by the tetrahedral interpolation of the deformed lattice
 // and then object_to_world (points outside the lattice are extrapolated affinely, §2).
+// Reentrant: concurrent calls on distinct outputs are safe.
 void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deformed,
                        const glm::mat4& object_to_world, std::span<const glm::vec3> rest_points,
                        std::span<glm::vec3> world_points, int threads = 0);
@@ -58,9 +59,29 @@ struct InverseMapTables {
 // rest position: the affine extrapolation of the best candidate of the ring found first.
 // For points near the lattice that is the nearest tet; far away it is a plausible,
 // continuous-ish guess. A non-finite world point is outside and maps to NaN.
+//
+// Far points: with the grid box's centre c = grid_origin + h, h = grid_cell_size·res / 2,
+// a point p farther than reach = kFarReach · max(h) from c in the max norm (or a finite
+// world point whose object-space image overflows float) is first pulled back along the ray
+// from c to that distance, p ← c + (p − c)·reach/|p − c|∞, and mapped there. Every finite
+// world point therefore gets a finite rest point; far points are always outside. (Without
+// this the extrapolation of a point at 1e38 overflowed to NaN.)
+//
+// Scale: flat tets and singular transforms are judged relative to their size (|det| below
+// 1e-10 of the product of the column lengths), the inverses are taken in double, and the
+// inside tolerance is on barycentric coordinates: results do not depend on the lattice's
+// scale (a lattice spanning 1e14 or 1e-12 maps like one spanning 1).
+//
+// Thread safety: an InverseMap is immutable after construction; map(), map_batch() and
+// tables() may be called from any number of threads at once.
 class InverseMap {
 public:
-    // `deformed`: lattice.vertex_count() positions in lattice (object) space.
+    // Far points are pulled back to this many half-extents of the grid box (see above).
+    static constexpr float kFarReach = 1e4f;
+
+    // `deformed`: lattice.vertex_count() positions in lattice (object) space. Throws
+    // simffd::Error when `deformed` has the wrong size, or object_to_world is not finite or
+    // singular (relative to its scale; also when its inverse does not fit a float).
     InverseMap(const Lattice& lattice, std::span<const glm::vec3> deformed,
                const glm::mat4& object_to_world = glm::mat4(1.0f));
 

@@ -14,6 +14,8 @@
 
 #include <gtest/gtest.h>
 
+#include <glm/gtc/matrix_transform.hpp>
+
 #include <simffd/simffd.hpp>
 #include <simffd/vulkan.hpp>
 
@@ -606,6 +608,136 @@ TEST_P(VulkanOnly, DeviceFieldsRejectNullAndSmallBuffers) {
                          "dt must be > 0 and finite"));
     EXPECT_NO_THROW(d.step(hot_top(m, FieldDomain::per_vertex).view(), 0.1f));
     EXPECT_NO_THROW(fresh.step(hot_top(m, FieldDomain::per_vertex).view(), 0.1f));
+}
+
+// ---- Inverse map (issue 16) ----------------------------------------------------------------
+
+constexpr float kFloatMax = std::numeric_limits<float>::max();
+
+// Far and overflowing points: finite, outside, on both backends. The world is the object
+// scaled by 1/10, so world_to_object multiplies by 10 and a finite point at 1e38 overflows
+// in object space: that used to give NaN (and the affine extrapolation of a point at 1e30
+// overflowed as well).
+TEST_P(Api, InverseMapGivesFarPointsFiniteRestPointsOutside) {
+    const Mesh m = test_mesh(Model::match);
+    DeformerSettings s = settings_for(Model::match);
+    s.object_to_world = glm::scale(glm::mat4(1.0f), glm::vec3(0.1f));
+    auto d = make(m.view(), s);
+    d->step(hot_top(m, FieldDomain::per_vertex).view(), 0.5f);
+    const std::vector<glm::vec3> world = {
+        {1e38f, 0.0f, 0.0f},   {-1e38f, 1e38f, 0.5f},    {kFloatMax, kFloatMax, kFloatMax},
+        {-kFloatMax, 0.0f, 0.0f}, {0.0f, 0.0f, 1e30f},   {3e6f, -2e6f, 1e5f},
+        {1e20f, 1e20f, -1e20f}, {0.25f, 0.0f, 1e9f}};
+    std::vector<glm::vec3> rest(world.size(), glm::vec3(kNaN));
+    std::vector<std::uint8_t> inside(world.size(), 7);
+    if (GetParam() == Backend::cpu) {
+        const StageData st = stages(*d);
+        InverseMap map(d->binding().lattice, st.lattice_relaxed, s.object_to_world);
+        map.map_batch(world, rest, inside);
+    } else {
+        static_cast<vk::VulkanDeformer&>(*d).map_world_to_rest(world, rest, inside);
+    }
+    // The CPU map of the same relaxed lattice (the tables the GPU searched): the same
+    // pull-back, to float rounding (the kernel's division need not be correctly rounded).
+    const StageData st = stages(*d);
+    std::vector<glm::vec3> rest_cpu(world.size());
+    InverseMap(d->binding().lattice, st.lattice_relaxed, s.object_to_world).map_batch(world, rest_cpu, {});
+    for (std::size_t i = 0; i < world.size(); ++i) {
+        SCOPED_TRACE(i);
+        EXPECT_LE(glm::length(rest[i] - rest_cpu[i]), 1e-4f * (glm::length(rest_cpu[i]) + 1.0f))
+            << "gpu (" << rest[i].x << ", " << rest[i].y << ", " << rest[i].z << ") cpu (" << rest_cpu[i].x
+            << ", " << rest_cpu[i].y << ", " << rest_cpu[i].z << ")";
+        EXPECT_TRUE(std::isfinite(rest[i].x) && std::isfinite(rest[i].y) && std::isfinite(rest[i].z))
+            << rest[i].x << " " << rest[i].y << " " << rest[i].z;
+        EXPECT_EQ(inside[i], 0u);
+    }
+    // Still NaN for a non-finite point.
+    std::vector<glm::vec3> nan_world = {{kNaN, 0.0f, 0.0f}, {0.0f, kInf, 0.0f}};
+    std::vector<glm::vec3> nan_rest(2);
+    std::vector<std::uint8_t> nan_inside(2, 7);
+    if (GetParam() == Backend::cpu) {
+        const StageData st = stages(*d);
+        InverseMap(d->binding().lattice, st.lattice_relaxed, s.object_to_world).map_batch(nan_world, nan_rest, nan_inside);
+    } else {
+        static_cast<vk::VulkanDeformer&>(*d).map_world_to_rest(nan_world, nan_rest, nan_inside);
+    }
+    EXPECT_TRUE(std::isnan(nan_rest[0].x) && std::isnan(nan_rest[1].y));
+    EXPECT_EQ(nan_inside[0], 0u);
+    EXPECT_EQ(nan_inside[1], 0u);
+}
+
+// A lattice at 1e14 (coordinates as large as validate_mesh allows, give or take) or at
+// 1e-12 maps like one at 1: every cell centre inside, back to itself to 1e-5 of the size.
+// At 1e14 the float determinant of every tet overflowed, so every tet was "flat": nothing
+// was inside and rest points came back off by the whole length; at 1e-12 it underflowed.
+TEST(InverseMapScale, LatticesAtAnyScaleMapLikeAtUnitScale) {
+    for (float scale : {1.0f, 1e14f, 1e-12f, 3e-5f, 2e9f}) {
+        SCOPED_TRACE(scale);
+        Mesh mesh = make_matchstick(400);
+        for (auto& p : mesh.positions) p = p * scale + glm::vec3(0.5f, -2.0f, 1.0f) * scale;
+        const Lattice l = fit_match_lattice(mesh.view(), 12);
+        // A sheared copy of the rest lattice, so the tets are not axis-aligned.
+        std::vector<glm::vec3> deformed = l.rest_vertices();
+        for (auto& v : deformed) v.x += 0.05f * v.z;
+        for (glm::mat4 to_world : {glm::mat4(1.0f), glm::rotate(glm::mat4(1.0f), 0.3f, glm::vec3(0, 0, 1))}) {
+            InverseMap map(l, deformed, to_world);
+            int outside = 0;
+            float worst = 0.0f;
+            const float size = std::max({l.extent.x, l.extent.y, l.extent.z});
+            for (int k = 0; k < l.cells.z; ++k)
+                for (int j = 0; j < l.cells.y; ++j)
+                    for (int i = 0; i < l.cells.x; ++i) {
+                        const glm::vec3 rest = l.cell_center(i, j, k);
+                        glm::vec3 object = rest;
+                        object.x += 0.05f * rest.z;
+                        const glm::vec3 world = glm::vec3(to_world * glm::vec4(object, 1.0f));
+                        glm::vec3 back;
+                        if (!map.map(world, back)) ++outside;
+                        worst = std::max(worst, glm::length(back - rest) / size);
+                    }
+            EXPECT_EQ(outside, 0) << "cell centres reported outside";
+            EXPECT_LT(worst, 1e-5f) << "rest points come back off, relative to the size";
+        }
+    }
+}
+
+// A singular or non-finite object_to_world is refused: it used to give NaN for every point.
+TEST(InverseMapScale, SingularAndNonFiniteTransformsAreRefused) {
+    const Mesh mesh = make_matchstick(400);
+    const Lattice l = fit_match_lattice(mesh.view(), 8);
+    const std::vector<glm::vec3> rest = l.rest_vertices();
+    auto error = [&](const glm::mat4& m) { return message_of([&] { InverseMap map(l, rest, m); }); };
+    EXPECT_TRUE(contains(error(glm::scale(glm::mat4(1.0f), glm::vec3(1.0f, 1.0f, 0.0f))), "object_to_world is singular"));
+    EXPECT_TRUE(contains(error(glm::mat4(0.0f)), "object_to_world is singular"));
+    glm::mat4 rank2(1.0f);
+    rank2[2] = glm::vec4(1.0f, 1.0f, 0.0f, 0.0f);  // e_z' = e_x' + e_y'
+    rank2[0] = glm::vec4(1.0f, 0.0f, 0.0f, 0.0f);
+    rank2[1] = glm::vec4(0.0f, 1.0f, 0.0f, 0.0f);
+    EXPECT_TRUE(contains(error(rank2), "object_to_world is singular"));
+    // Columns nearly dependent relative to their lengths (the float determinant, 1e-12, is
+    // still > 0). An extreme but regular scale (1, 1, 1e-20) is not singular: it inverts exactly.
+    glm::mat4 nearly(1.0f);
+    nearly[2] = glm::vec4(1.0f, 1.0f, 1e-12f, 0.0f);
+    EXPECT_TRUE(contains(error(nearly), "singular"));
+    EXPECT_EQ(error(glm::scale(glm::mat4(1.0f), glm::vec3(1.0f, 1.0f, 1e-20f))), "(no error)");
+    glm::mat4 projective(1.0f);
+    projective[3][3] = 0.0f;  // the 4×4 is singular, its 3×3 part is not
+    EXPECT_TRUE(contains(error(projective), "singular"));
+    glm::mat4 nan(1.0f);
+    nan[3][1] = kNaN;
+    EXPECT_TRUE(contains(error(nan), "object_to_world must be finite (element [3][1] is nan)"));
+    glm::mat4 inf(1.0f);
+    inf[0][0] = kInf;
+    EXPECT_TRUE(contains(error(inf), "object_to_world must be finite"));
+    // Large or small but regular transforms are fine.
+    for (float k : {1e-20f, 1e20f}) {
+        const glm::mat4 m = glm::scale(glm::mat4(1.0f), glm::vec3(k));
+        InverseMap map(l, rest, m);
+        glm::vec3 back;
+        const glm::vec3 centre = l.cell_center(0, 0, 3);
+        EXPECT_TRUE(map.map(glm::vec3(m * glm::vec4(centre, 1.0f)), back)) << k;
+        EXPECT_LT(glm::length(back - centre), 1e-5f * l.extent.z) << k;
+    }
 }
 
 std::string backend_name(const ::testing::TestParamInfo<Backend>& info) {
