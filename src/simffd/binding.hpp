@@ -24,6 +24,9 @@ std::size_t proxy_face_count(const Lattice& lattice, Model model);
 
 // CSR: the triangles of face f are triangles[offsets[f] .. offsets[f+1]), in ascending
 // order, with their rest-space areas in areas[] at the same positions.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct FaceBins {
     std::vector<std::uint32_t> offsets;
     std::vector<std::uint32_t> triangles;
@@ -38,6 +41,9 @@ FaceBins bin_triangles(const MeshView& mesh, const Lattice& lattice, Model model
 // The unique edges of the lattice's tetrahedra, with rest lengths, and for every lattice
 // vertex the springs touching it: neighbours[offsets[v] .. offsets[v+1]) are the other
 // ends, rest_lengths the matching L0, in ascending neighbour order.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct Springs {
     std::vector<glm::uvec2> edges;
     std::vector<float> edge_rest_lengths;

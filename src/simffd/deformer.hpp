@@ -19,6 +19,9 @@
 namespace simffd {
 
 // Everything that configures a deformer. Units: lengths in mesh units, time in seconds.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct DeformerSettings {
     Model model = Model::match;
     MatchParams match;
@@ -35,6 +38,9 @@ struct DeformerSettings {
 void validate_settings(const DeformerSettings& settings);
 
 // What is built once per mesh: the fitted lattice and the tables every step gathers over.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct Binding {
     Model model = Model::match;
     Lattice lattice;
@@ -47,6 +53,9 @@ struct Binding {
 Binding make_binding(const MeshView& mesh, const DeformerSettings& settings);
 
 // Every stage's output of the latest step (DESIGN §7), in the same layout for both backends.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct StageData {
     std::vector<glm::vec4> face_values;     // per proxy face: (T, dP/dt, area, 0)
     std::vector<glm::vec2> drive;           // per cell: match (D_x pair, D_y pair); sheet (D, 0)
@@ -57,12 +66,18 @@ struct StageData {
     std::vector<glm::vec3> normals;
 };
 
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct StepStats {
     float max_stretch_before = 1.0f;  // worst spring L/L0 before relaxation
     float max_stretch_after = 1.0f;   // ... and after (DESIGN §6: reported every step)
     std::size_t inverted_tets = 0;    // tets of the relaxed lattice with det F <= 0
 };
 
+// Thread safety: one deformer is used from one thread at a time: step(), reset() and
+// read_stages() must not overlap any other call on the same object (const members may run
+// concurrently with each other). Distinct deformers share no mutable state (for the Vulkan
+// backend, see its Context's rule in <simffd/vulkan.hpp>).
 class Deformer {
 public:
     virtual ~Deformer() = default;
@@ -77,6 +92,10 @@ public:
 };
 
 // The reference backend: plain loops, the same formulas as the shaders.
+//
+// Thread safety: as Deformer. Distinct CpuDeformers may step concurrently on different
+// threads; step() runs settings.threads worker threads of its own and joins them before
+// it returns.
 class CpuDeformer final : public Deformer {
 public:
     // Copies the mesh (the view need not outlive the deformer).

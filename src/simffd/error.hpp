@@ -7,6 +7,7 @@
 
 namespace simffd {
 
+// Thread safety: as std::runtime_error (immutable once thrown).
 class Error : public std::runtime_error {
 public:
     using std::runtime_error::runtime_error;

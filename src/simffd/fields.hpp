@@ -17,6 +17,10 @@ enum class FieldDomain { per_vertex, per_triangle };
 // Temperature T (kelvin) and pyrolysis rate dP/dt (fraction of fuel per second), one value
 // per vertex or per triangle. NaN/Inf values are "no data": the triangle is left out of its
 // face's average (a face left with nothing is empty), so they never reach the output.
+//
+// Thread safety: a non-owning view (plain data); concurrent reads are safe, and so is
+// concurrent use by simffd calls, which only read through it. The viewed arrays must not
+// change during a call that reads them.
 struct FieldsView {
     const float* temperature = nullptr;
     const float* pyrolysis_rate = nullptr;

@@ -30,6 +30,9 @@ void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deform
 // + (g+1)·grid_cell_size and has linear index gx + res.x·(gy + res.y·gz); its tets are
 // cell_tets[cell_offsets[c] .. cell_offsets[c+1]) in increasing index (CSR), every tet whose
 // box overlaps the cell. Flat tets (det D' = 0) contain nothing and are in no cell.
+//
+// Thread safety: read-only views; safe to read from any number of threads while the
+// InverseMap lives.
 struct InverseMapTables {
     glm::mat4 world_to_object{1.0f};           // inverse of the map's object_to_world
     std::span<const glm::vec3> x0;             // per tet: deformed corner 0

@@ -19,6 +19,9 @@ inline constexpr std::size_t kMaxCells = std::size_t(1) << 20;
 inline constexpr float kMaxGain = 1e6f;
 
 // An orthonormal, right-handed frame.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct Frame {
     glm::vec3 origin{0.0f};
     glm::vec3 x{1.0f, 0.0f, 0.0f};
@@ -26,6 +29,9 @@ struct Frame {
     glm::vec3 z{0.0f, 0.0f, 1.0f};
 };
 
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
+// Its const members are pure functions of it.
 struct Lattice {
     Frame frame;
     glm::vec3 extent{1.0f};   // s_x, s_y, s_z (> 0)

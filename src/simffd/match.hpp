@@ -16,6 +16,8 @@ namespace simffd {
 // the middle slice N/2 (rotation applied to both sides: a hot top lifts both ends).
 enum class Anchor { start, end, middle };
 
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct MatchParams {
     int cells = 20;                       // N of the 1×1×N lattice (paper default)
     float alpha = 4e-4f;                  // rad/s per kelvin of T_i − T_j

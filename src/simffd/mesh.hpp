@@ -12,6 +12,10 @@ namespace simffd {
 
 // A read-only view of a triangle mesh. Strides are in bytes, at least 3 floats and a
 // multiple of 4. `normals` may be null. The data must outlive every call that takes the view.
+//
+// Thread safety: a non-owning view (plain data); concurrent reads are safe, and so is
+// concurrent use by simffd calls, which only read through it. The viewed arrays must not
+// change during a call that reads them.
 struct MeshView {
     const float* positions = nullptr;
     std::size_t vertex_count = 0;
@@ -43,6 +47,9 @@ inline constexpr float kMaxCoordinate = 1e15f;
 void validate_mesh(const MeshView& mesh);
 
 // A mesh simffd owns (procedural meshes, loaded files, test data).
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct Mesh {
     std::vector<glm::vec3> positions;
     std::vector<glm::vec3> normals;  // empty or one per position

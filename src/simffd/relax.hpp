@@ -12,6 +12,8 @@
 
 namespace simffd {
 
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct RelaxParams {
     float tau = 0.1f;       // allowed stretch: springs act only when L > (1+τ)·L0
     float omega = 1.0f;     // Jacobi scale, in (0, 2)

@@ -15,6 +15,8 @@ namespace simffd {
 enum class FoldAxisPolicy { alternate = 0, x = 1, y = 2, random = 3 };  // = SIMFFD_AXIS_*
 enum class FoldWindow { cosine = 0, gaussian = 1 };                       // = SIMFFD_WINDOW_*
 
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct SheetParams {
     int cells_x = 16;
     int cells_y = 16;

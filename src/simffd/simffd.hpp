@@ -1,5 +1,10 @@
 // simffd — simulation-guided free-form deformation (Melek & Keyser), umbrella header of the
 // CPU library (simffd::core). The Vulkan backend is <simffd/vulkan.hpp> (simffd::vulkan).
+//
+// Thread safety: the core library keeps no global mutable state (set_apply_simd's switch
+// is atomic), so every free function is reentrant: concurrent calls are safe when each
+// writes its own outputs. Each class states its own rule (Deformer, CpuDeformer,
+// InverseMap; plain structs are data); the Vulkan backend's rule is in its header.
 #pragma once
 
 #include <simffd/binding.hpp>

@@ -20,6 +20,9 @@ inline constexpr int kTetsPerCell = 5;
 // Where a rest point sits: its (clamped) cell, the tetrahedron of that cell, the lattice
 // vertex indices of the tet's 4 corners and the barycentric weights (which may be negative
 // or exceed 1 outside the lattice: affine extrapolation).
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct PointLocation {
     glm::ivec3 cell{0};
     int tet = 0;
@@ -42,6 +45,9 @@ glm::vec3 deform_normal(const Lattice& lattice, std::span<const glm::vec3> defor
 
 // Where the "apply" stage writes: strided floats (bytes; >= 12, multiple of 4), the
 // caller's memory. `normals` may be null (then rest normals are not read either).
+//
+// Thread safety: a non-owning view of the caller's output arrays; concurrent calls must
+// write to disjoint outputs.
 struct VertexOutput {
     float* positions = nullptr;
     std::size_t position_stride = 3 * sizeof(float);
@@ -64,6 +70,9 @@ const char* apply_kernel_name();
 bool set_apply_simd(bool enabled);
 
 // The alternative measured in bench/: per-vertex locations precomputed once ("binding").
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct VertexBinding {
     std::vector<glm::uvec4> vertices;
     std::vector<glm::vec4> weights;

@@ -3,7 +3,8 @@
 // write deformed positions/normals straight into the caller's vertex buffer.
 // Public API uses plain C handles from <vulkan/vulkan.h>. Needs Vulkan 1.1.
 //
-// Threading: a Context and the deformers on it are used from one thread at a time.
+// Threading: a Context and the deformers on it are used from one thread at a time (see
+// Context); different Contexts are independent.
 #pragma once
 
 #include <cstddef>
@@ -24,6 +25,8 @@
 namespace simffd::vk {
 
 // A failed Vulkan call: the message says what was being done and names the VkResult.
+//
+// Thread safety: as std::runtime_error (immutable once thrown).
 class VulkanError : public simffd::Error {
 public:
     VulkanError(const std::string& what_was_done, VkResult result);
@@ -35,6 +38,8 @@ private:
 
 // No usable Vulkan device (no driver, none with Vulkan 1.1 and a compute queue, or none
 // matching the requested filter). Tests skip on it locally and fail on it in CI.
+//
+// Thread safety: as std::runtime_error (immutable once thrown).
 class NoDeviceError : public simffd::Error {
 public:
     using simffd::Error::Error;
@@ -43,6 +48,9 @@ public:
 // The name of a VkResult ("VK_ERROR_DEVICE_LOST"), for messages.
 const char* result_name(VkResult result);
 
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
+// on_validation_message may be called on any thread that uses the Context.
 struct ContextOptions {
     bool validation = false;                  // VK_LAYER_KHRONOS_validation + debug messenger
     bool synchronization_validation = false;  // implies validation (VK_EXT_validation_features)
@@ -66,6 +74,11 @@ struct ContextOptions {
 // The caller's objects, for Context::wrap. The queue must support compute; simffd records
 // nothing on it but its own submissions (step(), uploads, read-backs) or into the caller's
 // command buffers.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
+// The caller must not use the queue while a simffd call that submits to it is running
+// (Vulkan requires external synchronization of a VkQueue).
 struct ExternalDevice {
     VkInstance instance = VK_NULL_HANDLE;
     VkPhysicalDevice physical_device = VK_NULL_HANDLE;
@@ -74,6 +87,10 @@ struct ExternalDevice {
     std::uint32_t queue_family_index = 0;
 };
 
+// Thread safety: not thread-safe. A Context and every deformer created on it are used from
+// one thread at a time (all of them share its queue, command pool and fence): calls on
+// them must not overlap. Different Contexts are independent. The const accessors of a
+// Context may run concurrently with each other.
 class Context {
 public:
     // Creates instance, device and one queue of a family with graphics and compute (so a
@@ -118,6 +135,9 @@ private:
 // normal_offset. All multiples of 4 bytes; position and normal must not overlap, each must
 // fit within the stride. `size` must cover (vertex_count−1)·stride + the end of the last
 // vertex's written floats. Other bytes are left untouched.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct VertexBufferTarget {
     VkBuffer buffer = VK_NULL_HANDLE;
     VkDeviceSize offset = 0;
@@ -131,6 +151,9 @@ struct VertexBufferTarget {
 // Fields that a GPU simulation wrote: float arrays (one per vertex or per triangle) starting
 // at the given byte offsets (multiples of 4), each holding the mesh's vertex (or triangle)
 // count of values. Sizes, when given, are checked; VK_WHOLE_SIZE means "trust the caller".
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct DeviceFields {
     VkBuffer temperature = VK_NULL_HANDLE;
     VkDeviceSize temperature_offset = 0;
@@ -143,11 +166,17 @@ struct DeviceFields {
 
 // GPU time per stage of the latest step(), from timestamp queries (0 where unsupported).
 // On lavapipe these are CPU-driver times, not GPU speed.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct StageTimings {
     double average_ms = 0, deform_ms = 0, relax_ms = 0, apply_ms = 0, total_ms = 0;
 };
 
 // Tuning and test knobs of the Vulkan deformer; the defaults suit every device.
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct VulkanDeformerOptions {
     // Largest storage-buffer binding simffd uses, in bytes: 0 means the device's
     // maxStorageBufferRange (128 MiB on lavapipe, 4 GiB on most desktop GPUs); a smaller
@@ -163,6 +192,10 @@ struct VulkanDeformerOptions {
 // that each fit one storage-buffer binding, so mesh size is bounded by device memory and
 // maxBufferSize only. The field arrays are bound whole: count·4 bytes must fit one binding
 // (32M vertices or triangles at 128 MiB), as must the lattice tables (always small).
+//
+// Thread safety: as Deformer, and as its Context: no call on it may overlap a call on
+// any other object of the same Context (including map_rest_to_world/map_world_to_rest and
+// record()). Deformers on different Contexts may be used concurrently.
 class VulkanDeformer final : public simffd::Deformer {
 public:
     // Builds the binding (simffd::make_binding), uploads mesh and tables once and creates
