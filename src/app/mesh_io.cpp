@@ -338,9 +338,23 @@ Mesh import_mesh(const std::string& path) {
             if (errors->size() < 400) *errors += (errors->empty() ? "" : "; ") + text;
         }
     };
-    std::string assimp_errors;
+    // Every warning and error, to say why geometry went missing should any.
+    struct LogText : Assimp::LogStream {
+        std::string* log;
+        explicit LogText(std::string* l) : log(l) {}
+        void write(const char* message) override {
+            std::string text = message;
+            if (text.rfind("Warn,", 0) == 0 || text.rfind("Error,", 0) == 0)
+                if (text.find(": ") != std::string::npos) text = text.substr(text.find(": ") + 2);
+            while (!text.empty() && std::isspace((unsigned char)text.back())) text.pop_back();
+            if (log->size() < 300 && log->find(text) == std::string::npos)
+                *log += (log->empty() ? "" : "; ") + text;
+        }
+    };
+    std::string assimp_errors, assimp_log;
     Assimp::DefaultLogger::create(nullptr, Assimp::Logger::NORMAL, 0);
     Assimp::DefaultLogger::get()->attachStream(new ErrorStream(&assimp_errors), Assimp::Logger::Err);
+    Assimp::DefaultLogger::get()->attachStream(new LogText(&assimp_log), Assimp::Logger::Err | Assimp::Logger::Warn);
     struct KillLogger {
         ~KillLogger() { Assimp::DefaultLogger::kill(); }
     } kill_logger;
@@ -367,6 +381,7 @@ Mesh import_mesh(const std::string& path) {
     // above; degenerate triangles stay (they are harmless and drive nothing).
     const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                            aiProcess_PreTransformVertices | aiProcess_SortByPType;
+    assimp_log.clear();  // from here on: what post-processing says
     scene = importer.ApplyPostProcessing(flags);
     check_scene();
     // Nothing else may drop geometry unnoticed: the triangles out are the triangles in.
@@ -376,7 +391,8 @@ Mesh import_mesh(const std::string& path) {
             for (unsigned f = 0; f < am->mNumFaces; ++f) triangles += am->mFaces[f].mNumIndices == 3 ? 1 : 0;
     if (triangles != expected_triangles)
         malformed(path, "the importer's post-processing kept " + std::to_string(triangles) + " of its " +
-                            std::to_string(expected_triangles) + " triangles");
+                            std::to_string(expected_triangles) + " triangles (" +
+                            (assimp_log.empty() ? std::string("it logged no reason") : "assimp: " + assimp_log) + ")");
 
     Mesh mesh;
     for (unsigned m = 0; m < scene->mNumMeshes; ++m) {

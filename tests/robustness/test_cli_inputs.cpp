@@ -170,6 +170,18 @@ TEST_F(CliMeshFiles, InvalidVerticesAreNamedNotDropped) {
     EXPECT_EQ(m.indices.size(), 6u);
 }
 
+// Triangles that assimp's post-processing loses are an error saying how many and why: its
+// triangulation gives up on these self-intersecting / non-planar polygons (assimp-testmodels)
+// and used to leave out triangles, exit 0.
+TEST_F(CliMeshFiles, TrianglesLostInPostProcessingAreAnError) {
+    const fs::path lwo = fs::path(SIMFFD_ASSIMP_MODELS) / "LWO" / "LWO2";
+    if (!fs::exists(lwo / "concave_self_intersecting.lwo")) GTEST_SKIP() << "assimp-testmodels not installed";
+    expect_mesh_rejected(lwo / "concave_self_intersecting.lwo",
+                         "the importer's post-processing kept 9 of its 12 triangles (assimp: Failed to triangulate "
+                         "polygon (no ear found)", out());
+    expect_mesh_rejected(lwo / "nonplanar_polygon.lwo", "kept 11 of its 16 triangles", out());
+}
+
 // An ASCII PLY that promises more than it holds: assimp reused the last line past the end
 // (a tetrahedron with one face line came back as that triangle twice) and read a short line
 // as zeros. Refused, naming the first missing or short element.
