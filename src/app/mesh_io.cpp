@@ -265,6 +265,30 @@ std::string mesh_name(const aiScene& scene, unsigned m) {
     return name;
 }
 
+// For an OBJ file: where the first "v" line with position `bad` is (its line and the vertex
+// number faces use), or "" when none matches (NaN equals NaN here).
+std::string obj_vertex_line(const std::string& path, const aiVector3D& bad) {
+    std::ifstream in(path, std::ios::binary);
+    std::string line;
+    std::size_t line_number = 0, vertex = 0;
+    auto same = [](float a, float b) { return (std::isnan(a) && std::isnan(b)) || a == b; };
+    while (std::getline(in, line)) {
+        ++line_number;
+        if (line.size() < 2 || line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
+        ++vertex;
+        const char* c = line.c_str() + 2;
+        float x[3];
+        for (float& value : x) {
+            char* end = nullptr;
+            value = std::strtof(c, &end);
+            c = end;
+        }
+        if (same(x[0], bad.x) && same(x[1], bad.y) && same(x[2], bad.z))
+            return " (the file's vertex " + std::to_string(vertex) + ", line " + std::to_string(line_number) + ")";
+    }
+    return "";
+}
+
 // Checks the loader's raw scene: every position finite and within ±kMaxCoordinate, naming
 // the first one that is not (its mesh, its index there, the first face using it and its
 // value). Returns how many triangles the scene holds: each polygon of n >= 3 corners is
@@ -288,6 +312,7 @@ std::uint64_t check_raw_scene(const std::string& path, const aiScene& scene) {
                         break;
                     }
             const bool finite = std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+            if (lower_extension(path) == ".obj") used += obj_vertex_line(path, p);
             malformed(path, "vertex " + std::to_string(v) + " of " + mesh_name(scene, m) + used + " is " +
                                 vec_text(p) + (finite ? ", beyond ±1e15" : ", not finite") +
                                 ": positions must be finite numbers within ±1e15");

@@ -148,9 +148,10 @@ std::string grid_obj(int groups_with_nan) {
 TEST_F(CliMeshFiles, InvalidVerticesAreNamedNotDropped) {
     // The same file without the NaN face is fine: 726 triangles.
     EXPECT_EQ(app::load_mesh(file("grid.obj", grid_obj(0)).string()).indices.size(), 3u * 726u);
-    expect_mesh_rejected(file("nan_group.obj", grid_obj(1)), "of face 722 is (nan, 0, 0), not finite", out());
-    expect_mesh_rejected(file("inf.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -inf 0\nf 1 2 3\nf 1 2 4\n"),
-                         "corner 2 of face 1 is (0, -inf, 0), not finite", out());
+    expect_mesh_rejected(file("nan_group.obj", grid_obj(1)),
+                         "of face 722 (the file's vertex 401, line 1124) is (nan, 0, 0), not finite", out());
+    expect_mesh_rejected(file("inf.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n# c\nv 0 -inf 0\nf 1 2 3\nf 1 2 4\n"),
+                         "corner 2 of face 1 (the file's vertex 4, line 5) is (0, -inf, 0), not finite", out());
     expect_mesh_rejected(file("beyond.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
                                             "property float y\nproperty float z\nelement face 1\n"
                                             "property list uchar int vertex_indices\nend_header\n"
