@@ -12,6 +12,10 @@ namespace simffd {
 
 // A read-only view of a triangle mesh. Strides are in bytes, at least 3 floats and a
 // multiple of 4. `normals` may be null. The data must outlive every call that takes the view.
+//
+// Thread safety: a non-owning view (plain data); concurrent reads are safe, and so is
+// concurrent use by simffd calls, which only read through it. The viewed arrays must not
+// change during a call that reads them.
 struct MeshView {
     const float* positions = nullptr;
     std::size_t vertex_count = 0;
@@ -43,6 +47,9 @@ inline constexpr float kMaxCoordinate = 1e15f;
 void validate_mesh(const MeshView& mesh);
 
 // A mesh simffd owns (procedural meshes, loaded files, test data).
+//
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
 struct Mesh {
     std::vector<glm::vec3> positions;
     std::vector<glm::vec3> normals;  // empty or one per position
@@ -54,13 +61,17 @@ struct Mesh {
 // Area-weighted smooth vertex normals; replaces mesh.normals.
 void compute_vertex_normals(Mesh& mesh);
 
+// Largest `target_vertices` the procedural meshes accept (2^24, about 0.4 GB of mesh).
+inline constexpr std::size_t kMaxProceduralVertices = std::size_t(1) << 24;
+
 // A matchstick lying along +x (head at +x, world up +z): a 5 × 0.22 × 0.22 box (units: cm)
 // whose last 12% swells into a rounded head, a closed solid with about `target_vertices`
-// vertices (at least ~100).
+// vertices (at least ~100). Throws simffd::Error for target_vertices > kMaxProceduralVertices.
 Mesh make_matchstick(std::size_t target_vertices);
 
 // A sheet of paper in the xy plane: 8 × 6 × 0.02 (cm), a closed thin box with about
-// `target_vertices` vertices (at least ~16).
+// `target_vertices` vertices (at least ~16). Throws simffd::Error for target_vertices >
+// kMaxProceduralVertices.
 Mesh make_sheet(std::size_t target_vertices);
 
 }  // namespace simffd
