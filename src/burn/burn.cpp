@@ -2,6 +2,7 @@
 #include <burn/burn.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -103,6 +104,10 @@ void validate_burn_params(const BurnParams& p) {
             "stability must be in (0, 1]");
     require(p.max_substeps >= 1 && p.max_substeps <= 1 << 20,
             "max_substeps must be in 1..1048576");
+    require(p.diffusion_iterations >= 1 && p.diffusion_iterations <= 64,
+            "diffusion_iterations must be in 1..64");
+    require(finite(p.char_oxidation_speed) && p.char_oxidation_speed >= 0.0f,
+            "char_oxidation_speed must be >= 0");
     require(p.threads >= 0, "threads must be >= 0");
 }
 
@@ -117,17 +122,101 @@ void validate_ignition(const Ignition& ig) {
             "ignition.heat_transfer must be >= 0");
 }
 
+glm::vec3 nearest_surface_point(const MeshView& mesh, glm::vec3 p) {
+    validate_mesh(mesh);
+    // Closest point on a triangle by Voronoi regions (Ericson, Real-Time Collision
+    // Detection §5.1.5).
+    auto closest = [](glm::vec3 p, glm::vec3 a, glm::vec3 b, glm::vec3 c) {
+        glm::vec3 ab = b - a, ac = c - a, ap = p - a;
+        float d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
+        if (d1 <= 0.0f && d2 <= 0.0f) return a;
+        glm::vec3 bp = p - b;
+        float d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
+        if (d3 >= 0.0f && d4 <= d3) return b;
+        float vc = d1 * d4 - d3 * d2;
+        if (vc <= 0.0f && d1 >= 0.0f && d3 <= 0.0f) return a + ab * (d1 / (d1 - d3));
+        glm::vec3 cp = p - c;
+        float d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
+        if (d6 >= 0.0f && d5 <= d6) return c;
+        float vb = d5 * d2 - d1 * d6;
+        if (vb <= 0.0f && d2 >= 0.0f && d6 <= 0.0f) return a + ac * (d2 / (d2 - d6));
+        float va = d3 * d6 - d5 * d4;
+        if (va <= 0.0f && d4 - d3 >= 0.0f && d5 - d6 >= 0.0f)
+            return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+        float denom = va + vb + vc;
+        if (!(denom > 0.0f)) return a;  // degenerate triangle: a vertex is on it
+        return a + ab * (vb / denom) + ac * (vc / denom);
+    };
+    glm::vec3 best = mesh.position(mesh.indices[0]);
+    float best_d2 = std::numeric_limits<float>::infinity();
+    for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+        glm::vec3 q = closest(p, mesh.position(mesh.indices[3 * t]), mesh.position(mesh.indices[3 * t + 1]),
+                              mesh.position(mesh.indices[3 * t + 2]));
+        glm::vec3 d = q - p;
+        float d2 = glm::dot(d, d);
+        if (d2 < best_d2) best_d2 = d2, best = q;
+    }
+    return best;
+}
+
+namespace {
+
+int longest_axis(const Bounds& b) {
+    glm::vec3 size = b.hi - b.lo;
+    return size.x >= size.y && size.x >= size.z ? 0 : (size.y >= size.z ? 1 : 2);
+}
+
+std::uint32_t nearest_vertex(const MeshView& mesh, glm::vec3 p) {
+    std::uint32_t best = 0;
+    float best_d2 = std::numeric_limits<float>::infinity();
+    for (std::size_t v = 0; v < mesh.vertex_count; ++v) {
+        glm::vec3 d = mesh.position(v) - p;
+        float d2 = glm::dot(d, d);
+        if (d2 < best_d2) best_d2 = d2, best = std::uint32_t(v);
+    }
+    return best;
+}
+
+glm::vec3 sheet_corner(const Bounds& b) { return {b.lo.x, b.lo.y, 0.5f * (b.lo.z + b.hi.z)}; }
+
+}  // namespace
+
 glm::vec3 match_ignition_point(const MeshView& mesh) {
+    validate_mesh(mesh);
     Bounds b = bounds_of(mesh);
-    glm::vec3 size = b.hi - b.lo, c = 0.5f * (b.lo + b.hi);
-    int axis = size.x >= size.y && size.x >= size.z ? 0 : (size.y >= size.z ? 1 : 2);
+    glm::vec3 c = 0.5f * (b.lo + b.hi);
+    int axis = longest_axis(b);
     c[axis] = b.hi[axis];
-    return c;
+    return nearest_surface_point(mesh, c);
 }
 
 glm::vec3 sheet_ignition_point(const MeshView& mesh) {
+    validate_mesh(mesh);
+    return mesh.position(nearest_vertex(mesh, sheet_corner(bounds_of(mesh))));
+}
+
+std::vector<std::uint32_t> match_igniter_vertices(const MeshView& mesh, float end_fraction) {
+    validate_mesh(mesh);
+    require(finite(end_fraction) && end_fraction >= 0.0f && end_fraction <= 1.0f,
+            "end_fraction must be in [0, 1]");
     Bounds b = bounds_of(mesh);
-    return {b.lo.x, b.lo.y, 0.5f * (b.lo.z + b.hi.z)};
+    int axis = longest_axis(b);
+    // The vertex at the very end always qualifies, so the set is never empty.
+    float from = b.hi[axis] - end_fraction * (b.hi[axis] - b.lo[axis]);
+    std::vector<std::uint32_t> out;
+    for (std::size_t v = 0; v < mesh.vertex_count; ++v)
+        if (mesh.position(v)[axis] >= from) out.push_back(std::uint32_t(v));
+    return out;
+}
+
+std::vector<std::uint32_t> sheet_igniter_vertices(const MeshView& mesh) {
+    validate_mesh(mesh);
+    return {nearest_vertex(mesh, sheet_corner(bounds_of(mesh)))};
+}
+
+Ignition auto_ignition(const MeshView& mesh, bool match, Ignition base) {
+    base.vertices = match ? match_igniter_vertices(mesh) : sheet_igniter_vertices(mesh);
+    return base;
 }
 
 BurnSim::BurnSim(const MeshView& mesh, const BurnParams& params, const Ignition& ignition,
@@ -136,6 +225,10 @@ BurnSim::BurnSim(const MeshView& mesh, const BurnParams& params, const Ignition&
     validate_mesh(mesh);
     validate_burn_params(params);
     validate_ignition(ignition);
+    for (std::size_t i = 0; i < ignition.vertices.size(); ++i)
+        require(ignition.vertices[i] < mesh.vertex_count,
+                "ignition.vertices[" + std::to_string(i) + "] = " + std::to_string(ignition.vertices[i]) +
+                    " is not a vertex (the mesh has " + std::to_string(mesh.vertex_count) + ")");
 
     // Weld vertices at identical rest positions (bitwise), in first-seen order.
     const std::size_t nv = mesh.vertex_count;
@@ -170,7 +263,7 @@ BurnSim::BurnSim(const MeshView& mesh, const BurnParams& params, const Ignition&
     node_count_ = vertex_of_node_.size();
 
     // Unique edges between nodes, weights 1/L² with L clamped below at a quarter of the
-    // median edge length (degenerate slivers must not force millions of substeps).
+    // median edge length (degenerate slivers must not dominate the Laplacian).
     std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;
     edges.reserve(mesh.index_count);
     for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
@@ -206,12 +299,9 @@ BurnSim::BurnSim(const MeshView& mesh, const BurnParams& params, const Ignition&
         adj_nodes_[fill[a]] = b, adj_weights_[fill[a]++] = w;
         adj_nodes_[fill[b]] = a, adj_weights_[fill[b]++] = w;
     }
-    max_weight_sum_ = 0.0f;
-    for (std::size_t n = 0; n < node_count_; ++n) {
-        float s = 0.0f;
-        for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i) s += adj_weights_[i];
-        max_weight_sum_ = std::max(max_weight_sum_, s);
-    }
+    weight_sum_.assign(node_count_, 0.0f);
+    for (std::size_t n = 0; n < node_count_; ++n)
+        for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i) weight_sum_[n] += adj_weights_[i];
 
     // Rest area per node: a third of every triangle around it.
     area_.assign(node_count_, 0.0f);
@@ -221,6 +311,19 @@ BurnSim::BurnSim(const MeshView& mesh, const BurnParams& params, const Ignition&
         float third = glm::length(glm::cross(b - a, c - a)) / 6.0f;
         for (int e = 0; e < 3; ++e) area_[node_of_vertex_[mesh.indices[3 * t + e]]] += third;
     }
+
+    // The object's thickness for char oxidation: its thinnest extent, but not below a
+    // thousandth of its largest (a single-sided plane would otherwise burn away at once).
+    {
+        Bounds b = bounds_of(mesh);
+        glm::vec3 size = b.hi - b.lo;
+        float largest = std::max({size.x, size.y, size.z});
+        float thickness = std::max(std::min({size.x, size.y, size.z}), 1e-3f * largest);
+        oxidation_rate_ = thickness > 0.0f ? 2.0f * params_.char_oxidation_speed / thickness : 0.0f;
+    }
+
+    igniter_nodes_.assign(node_count_, 0);
+    for (std::uint32_t v : ignition_.vertices) igniter_nodes_[node_of_vertex_[v]] = 1;
 
     fuel0_.resize(node_count_);
     for (std::size_t n = 0; n < node_count_; ++n) {
@@ -234,8 +337,8 @@ BurnSim::BurnSim(const MeshView& mesh, const BurnParams& params, const Ignition&
 
 void BurnSim::reset() {
     T_.assign(node_count_, params_.ambient_temperature);
-    T_scratch_.assign(node_count_, 0.0f);
     fuel_ = fuel0_;
+    burnt_.assign(node_count_, 0.0f);
     exposure_.assign(node_count_, 0.0f);
     igniter_.assign(node_count_, 0.0f);
     rate_.assign(node_count_, 0.0f);
@@ -243,7 +346,19 @@ void BurnSim::reset() {
     node_world_.assign(node_count_, glm::vec3(0.0f));
     time_ = 0.0;
     stats_ = {};
-    write_outputs(rate_);
+    write_outputs();
+}
+
+void BurnSim::set_temperature(std::span<const float> temperature) {
+    if (temperature.size() != vertex_count())
+        throw Error("burn: " + std::to_string(temperature.size()) + " temperatures for " +
+                    std::to_string(vertex_count()) + " vertices");
+    for (std::size_t v = 0; v < temperature.size(); ++v)
+        if (!(std::isfinite(temperature[v]) && temperature[v] > 0.0f))
+            throw Error("burn: temperature " + std::to_string(temperature[v]) + " at vertex " +
+                        std::to_string(v) + " is not finite and > 0 K");
+    for (std::size_t n = 0; n < node_count_; ++n) T_[n] = temperature[vertex_of_node_[n]];
+    write_outputs();
 }
 
 FieldsView BurnSim::fields() const {
@@ -257,68 +372,285 @@ FieldsView BurnSim::fields() const {
 
 void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
     const BurnParams& p = params_;
-    for (std::size_t n = 0; n < node_count_; ++n) node_world_[n] = world[vertex_of_node_[n]];
+    Bounds box;
+    for (std::size_t n = 0; n < node_count_; ++n) {
+        glm::vec3 x = world[vertex_of_node_[n]];
+        if (!(finite(x.x) && finite(x.y) && finite(x.z)))
+            throw Error("burn step: world position of vertex " + std::to_string(vertex_of_node_[n]) +
+                        " is not finite");
+        node_world_[n] = x;
+        box.lo = glm::min(box.lo, x);
+        box.hi = glm::max(box.hi, x);
+    }
 
-    // Sources: burning nodes clustered in world cells (rate-weighted centroid, summed
-    // strength), accumulated in node order, sorted by cell: deterministic.
+    // The igniter: the given vertices, or a flame at a world point (the nearest node when
+    // none is within reach). Zero weight once it is out.
+    const bool lit = time_ < double(ignition_.duration);
+    if (!lit) {
+        std::fill(igniter_.begin(), igniter_.end(), 0.0f);
+    } else if (!ignition_.vertices.empty()) {
+        for (std::size_t n = 0; n < node_count_; ++n) igniter_[n] = igniter_nodes_[n];
+    } else {
+        std::size_t nearest = 0;
+        float nearest_d = std::numeric_limits<float>::infinity();
+        bool any = false;
+        for (std::size_t n = 0; n < node_count_; ++n) {
+            float d = glm::length(node_world_[n] - ignition_.point) / ignition_.radius;
+            igniter_[n] = d < 1.0f ? 1.0f - d * d : 0.0f;
+            any |= d < 1.0f;
+            if (d < nearest_d) nearest_d = d, nearest = n;
+        }
+        if (!any && node_count_ > 0) igniter_[nearest] = 1.0f;
+    }
+
+    // The plume grid: cells over the world box, spacing emitter_cell (z: at most
+    // plume_drop, which the underside needs resolved), coarsened to at most kMaxCells.
+    constexpr double kMaxCells = 1 << 18;
+    constexpr std::size_t kMaxSources = 1024;
     const float cell = p.emitter_cell > 0.0f ? p.emitter_cell : 0.5f * p.plume_radius;
+    glm::vec3 h(cell, cell, std::min(cell, p.plume_drop));
+    glm::vec3 extent = box.hi - box.lo;
+    auto cells_along = [&](int a) { return std::floor(double(extent[a]) / double(h[a])) + 1.0; };
+    while (cells_along(0) * cells_along(1) * cells_along(2) > kMaxCells) h *= 1.25f;
+    const std::uint32_t nx = std::uint32_t(cells_along(0)), ny = std::uint32_t(cells_along(1)),
+                        nz = std::uint32_t(cells_along(2));
+    const std::size_t cells = std::size_t(nx) * ny * nz;
+    const std::size_t px = nx + 1, py = ny + 1;
+    const std::size_t points = px * py * (nz + 1);
+    const glm::vec3 inv_h = 1.0f / h;
+    auto cell_coords = [&](glm::vec3 x) {
+        glm::vec3 f = (x - box.lo) * inv_h;
+        return glm::uvec3(std::min(std::uint32_t(std::max(f.x, 0.0f)), nx - 1),
+                          std::min(std::uint32_t(std::max(f.y, 0.0f)), ny - 1),
+                          std::min(std::uint32_t(std::max(f.z, 0.0f)), nz - 1));
+    };
+    if (cell_weight_.size() < cells) {
+        cell_weight_.resize(cells, 0.0f);
+        cell_position_.resize(cells, glm::vec3(0.0f));
+        cell_used_.resize(cells, 0);
+    }
+
+    // Sources: burning nodes summed per cell (rate·area-weighted centroid), in node order.
     struct Source {
         glm::vec3 position;
-        float strength;
+        float weight;
+        glm::uvec3 cell;
     };
-    std::vector<std::pair<std::tuple<int, int, int>, std::uint32_t>> keyed;
+    std::vector<std::uint32_t> touched;
     for (std::size_t n = 0; n < node_count_; ++n) {
-        if (rate_[n] <= 0.0f) continue;
-        glm::vec3 q = glm::floor(node_world_[n] / cell);
-        keyed.push_back({{int(q.x), int(q.y), int(q.z)}, std::uint32_t(n)});
+        if (!(rate_[n] > 0.0f)) continue;
+        glm::uvec3 c = cell_coords(node_world_[n]);
+        std::size_t i = (std::size_t(c.z) * ny + c.y) * nx + c.x;
+        if (!cell_used_[i]) cell_used_[i] = 1, touched.push_back(std::uint32_t(i));
+        float w = rate_[n] * area_[n];
+        cell_weight_[i] += w;
+        cell_position_[i] += w * node_world_[n];
     }
-    std::sort(keyed.begin(), keyed.end());
+    std::sort(touched.begin(), touched.end());
     std::vector<Source> sources;
-    for (std::size_t i = 0; i < keyed.size();) {
-        std::size_t j = i;
-        glm::vec3 weighted(0.0f);
-        float total = 0.0f;
-        for (; j < keyed.size() && keyed[j].first == keyed[i].first; ++j) {
-            float r = rate_[keyed[j].second] * area_[keyed[j].second];
-            weighted += r * node_world_[keyed[j].second];
-            total += r;
-        }
-        if (total > 0.0f)
-            sources.push_back({weighted / total, p.plume_strength * total / p.plume_reference_rate});
-        i = j;
+    for (std::uint32_t i : touched) {
+        if (cell_weight_[i] > 0.0f)
+            sources.push_back({cell_position_[i] / cell_weight_[i], cell_weight_[i],
+                               glm::uvec3(i % nx, (i / nx) % ny, i / (std::size_t(nx) * ny))});
+        cell_weight_[i] = 0.0f, cell_position_[i] = glm::vec3(0.0f), cell_used_[i] = 0;
     }
+    // Too many: merge into blocks of 2³, 4³, ... cells (sorted by block, so deterministic).
+    for (std::uint32_t block = 2; sources.size() > kMaxSources; block *= 2) {
+        auto key = [&](const Source& s) {
+            return std::tuple(s.cell.z / block, s.cell.y / block, s.cell.x / block);
+        };
+        std::stable_sort(sources.begin(), sources.end(),
+                         [&](const Source& a, const Source& b) { return key(a) < key(b); });
+        std::vector<Source> merged;
+        for (std::size_t i = 0; i < sources.size();) {
+            Source m{glm::vec3(0.0f), 0.0f, sources[i].cell};
+            std::size_t j = i;
+            for (; j < sources.size() && key(sources[j]) == key(sources[i]); ++j) {
+                m.position += sources[j].weight * sources[j].position;
+                m.weight += sources[j].weight;
+            }
+            m.position /= m.weight;
+            merged.push_back(m);
+            i = j;
+        }
+        sources = std::move(merged);
+    }
+    stats_.plume_sources = int(sources.size());
+    stats_.plume_points = 0;
+    if (sources.empty()) {
+        std::fill(exposure_.begin(), exposure_.end(), 0.0f);
+        return;
+    }
+    // Strength clamped: exposure saturates long before, and the sums must stay finite.
+    std::vector<float> strength(sources.size());
+    for (std::size_t s = 0; s < sources.size(); ++s)
+        strength[s] = std::min(p.plume_strength * sources[s].weight / p.plume_reference_rate, 1e6f);
 
+    // Grid points: the corners of every cell that holds a node.
+    if (point_sum_.size() < points) {
+        point_sum_.resize(points, 0.0f);
+        point_used_.resize(points, 0);
+    }
+    touched.clear();
+    for (std::size_t n = 0; n < node_count_; ++n) {
+        glm::uvec3 c = cell_coords(node_world_[n]);
+        std::size_t i = (std::size_t(c.z) * ny + c.y) * nx + c.x;
+        if (!cell_used_[i]) cell_used_[i] = 1, touched.push_back(std::uint32_t(i));
+    }
+    std::vector<std::uint32_t> point_list;
+    for (std::uint32_t i : touched) {
+        cell_used_[i] = 0;
+        std::size_t x = i % nx, y = (i / nx) % ny, z = i / (std::size_t(nx) * ny);
+        for (int corner = 0; corner < 8; ++corner) {
+            std::size_t q = ((z + (corner >> 2)) * py + y + ((corner >> 1) & 1)) * px + x + (corner & 1);
+            if (!point_used_[q]) point_used_[q] = 1, point_list.push_back(std::uint32_t(q));
+        }
+    }
+    stats_.plume_points = int(point_list.size());
+
+    // ΣK per point, sources in a fixed order: deterministic whatever the thread count.
     const float w0 = p.plume_radius;
     const float max_rise = 6.0f * p.plume_rise, max_drop = 6.0f * p.plume_drop;
-    parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t n = begin; n < end; ++n) {
-            glm::vec3 x = node_world_[n];
+    parallel_for(point_list.size(), p.threads, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t k = begin; k < end; ++k) {
+            std::size_t q = point_list[k];
+            glm::vec3 x = box.lo + h * glm::vec3(float(q % px), float((q / px) % py), float(q / (px * py)));
             float sum = 0.0f;
-            for (const Source& s : sources) {
-                glm::vec3 d = x - s.position;
+            for (std::size_t s = 0; s < sources.size(); ++s) {
+                glm::vec3 d = x - sources[s].position;
                 float rh2 = d.x * d.x + d.y * d.y;
                 if (d.z >= 0.0f) {
                     if (d.z > max_rise) continue;
                     float w = w0 + p.plume_spread * d.z;
                     if (rh2 > 9.0f * w * w) continue;
                     float ratio = w0 / w;
-                    sum += s.strength * std::exp(-d.z / p.plume_rise - rh2 / (2.0f * w * w)) *
-                           ratio * ratio;
+                    sum += strength[s] * std::exp(-d.z / p.plume_rise - rh2 / (2.0f * w * w)) * ratio * ratio;
                 } else {
                     if (-d.z > max_drop || rh2 > 9.0f * w0 * w0) continue;
-                    sum += s.strength * std::exp(d.z / p.plume_drop - rh2 / (2.0f * w0 * w0));
+                    sum += strength[s] * std::exp(d.z / p.plume_drop - rh2 / (2.0f * w0 * w0));
                 }
             }
-            exposure_[n] = 1.0f - std::exp(-sum);
+            point_sum_[q] = sum;
         }
     });
 
-    // The igniter: a flame held at a fixed world point for its duration.
-    const bool lit = time_ < double(ignition_.duration);
-    for (std::size_t n = 0; n < node_count_; ++n) {
-        float d = glm::length(node_world_[n] - ignition_.point) / ignition_.radius;
-        igniter_[n] = lit && d < 1.0f ? 1.0f - d * d : 0.0f;
+    // Per node: trilinear in its cell.
+    parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t n = begin; n < end; ++n) {
+            glm::uvec3 c = cell_coords(node_world_[n]);
+            glm::vec3 t = glm::clamp((node_world_[n] - box.lo) * inv_h - glm::vec3(c), 0.0f, 1.0f);
+            std::size_t q = (std::size_t(c.z) * py + c.y) * px + c.x;
+            auto at = [&](std::size_t dx, std::size_t dy, std::size_t dz) {
+                return point_sum_[q + (dz * py + dy) * px + dx];
+            };
+            float x00 = at(0, 0, 0) + t.x * (at(1, 0, 0) - at(0, 0, 0));
+            float x10 = at(0, 1, 0) + t.x * (at(1, 1, 0) - at(0, 1, 0));
+            float x01 = at(0, 0, 1) + t.x * (at(1, 0, 1) - at(0, 0, 1));
+            float x11 = at(0, 1, 1) + t.x * (at(1, 1, 1) - at(0, 1, 1));
+            float y0 = x00 + t.y * (x10 - x00), y1 = x01 + t.y * (x11 - x01);
+            exposure_[n] = 1.0f - std::exp(-(y0 + t.z * (y1 - y0)));
+        }
+    });
+    for (std::uint32_t q : point_list) point_used_[q] = 0;
+}
+
+void BurnSim::react(float dt) {
+    const BurnParams& p = params_;
+    const int substeps = int(std::min<double>(p.max_substeps, std::max(1.0, std::ceil(double(dt) / p.reaction_step))));
+    const double h = double(dt) / substeps;
+    const double Ta = p.ambient_temperature, Tign = p.ignition_temperature, F = p.flame_temperature,
+                 Ti = ignition_.temperature;
+    const double cool = p.cooling_rate, cool_step = std::exp(-cool * double(dt));
+    const double ox = oxidation_rate_;
+    const double t_start = time_, duration = ignition_.duration;
+    stats_.substeps = substeps;
+    std::atomic<bool> ignited{false};
+    parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
+        bool any = false;
+        for (std::size_t n = begin; n < end; ++n) {
+            double T = T_[n];
+            const double E = exposure_[n], I = igniter_[n];
+            if (!(E > 0.0) && !(I > 0.0) && T < Tign) {
+                // Cooling alone (toward ambient, below ignition): exact over the whole step.
+                T_[n] = float(Ta + (T - Ta) * cool_step);
+                rate_[n] = 0.0f;
+                continue;
+            }
+            double fuel = fuel_[n], burnt = burnt_[n];
+            const double fuel_before = fuel;
+            bool charred = charred_[n];
+            for (int s = 0; s < substeps; ++s) {
+                if (T >= Tign) {
+                    any = true;
+                    if (!charred && fuel > 0.0) {
+                        // Pyrolysis, exact for fixed T; its heat never lifts T past the flame.
+                        double k = p.pre_exponential * std::exp(-p.activation_energy / (p.gas_constant * T));
+                        double dfuel = -fuel * std::expm1(-k * h);
+                        fuel -= dfuel;
+                        T = std::min(T + p.combustion_heat * dfuel, std::max(T, F));
+                        if (fuel <= p.char_fuel) charred = true;
+                    }
+                }
+                // Flame, igniter (while lit in this substep) and cooling: dT/dt = Σ r_k (T_k − T),
+                // exact.
+                const double lit = std::clamp((duration - (t_start + s * h)) / h, 0.0, 1.0);
+                const double rf = T < F ? p.flame_heat_transfer * E : 0.0;
+                const double ri = T < Ti ? ignition_.heat_transfer * I * lit : 0.0;
+                const double r = rf + ri + cool;
+                if (r > 0.0) {
+                    double Teq = (rf * F + ri * Ti + cool * Ta) / r;
+                    T = Teq + (T - Teq) * std::exp(-r * h);
+                }
+                if (charred && T > Tign && ox > 0.0) {
+                    // Hot char oxidises, faster the hotter it glows.
+                    double f = F > Tign ? std::min((T - Tign) / (F - Tign), 1.0) : 1.0;
+                    burnt = 1.0 - (1.0 - burnt) * std::exp(-ox * f * h);
+                }
+            }
+            any |= T >= Tign;
+            T_[n] = float(T);
+            fuel_[n] = float(fuel);
+            burnt_[n] = float(burnt);
+            charred_[n] = charred;
+            rate_[n] = float((fuel_before - fuel) / double(dt));
+        }
+        if (any) ignited.store(true, std::memory_order_relaxed);
+    });
+    stats_.ever_ignited = stats_.ever_ignited || ignited.load();
+}
+
+void BurnSim::diffuse(float dt) {
+    const BurnParams& p = params_;
+    const int sweeps = p.diffusion_iterations;
+    stats_.diffusion_iterations = sweeps;
+    if (p.diffusivity == 0.0f) return;
+    // Backward Euler, (I + a·L)·x = b with b the current T: Jacobi from x = b. Each sweep
+    // sets x_i = (1 − α_i)·b_i + α_i·(Σ_j w_ij x_j / Σ_j w_ij), α_i = a·d_i/(1 + a·d_i), a
+    // convex combination, so x stays within [min b, max b] for any a (double: a·d may not
+    // fit a float).
+    const double a = double(p.diffusivity) * double(dt);
+    iter_a_.resize(node_count_);
+    iter_b_.resize(node_count_);
+    const float* src = T_.data();
+    for (int k = 0; k < sweeps; ++k) {
+        float* dst = (k % 2 == 0 ? iter_a_ : iter_b_).data();
+        parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
+            for (std::size_t n = begin; n < end; ++n) {
+                const double d = weight_sum_[n];
+                if (!(d > 0.0)) {
+                    dst[n] = T_[n];
+                    continue;
+                }
+                float acc = 0.0f;
+                for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i)
+                    acc += adj_weights_[i] * src[adj_nodes_[i]];
+                const double ad = a * d, alpha = ad / (1.0 + ad);
+                dst[n] = float((1.0 - alpha) * T_[n] + alpha * (double(acc) / d));
+            }
+        });
+        src = dst;
     }
+    std::copy(src, src + node_count_, T_.begin());
 }
 
 void BurnSim::step(std::span<const glm::vec3> world, float dt) {
@@ -326,92 +658,64 @@ void BurnSim::step(std::span<const glm::vec3> world, float dt) {
     if (world.size() != vertex_count())
         throw Error("burn step: " + std::to_string(world.size()) + " world positions for " +
                     std::to_string(vertex_count()) + " vertices");
-    const BurnParams& p = params_;
     compute_exposure(world);
-
-    // Reaction steps of at most reaction_step seconds, each with enough explicit diffusion
-    // substeps to be stable.
-    const int reactions = std::max(1, int(std::min<double>(p.max_substeps,
-                                                           std::ceil(double(dt) / p.reaction_step))));
-    const float hr = dt / float(reactions);
-    const float kappa_max = p.diffusivity * max_weight_sum_;
-    int diffusions = 0;
-    if (kappa_max > 0.0f)
-        diffusions = std::max(1, int(std::min<double>(std::max(1, p.max_substeps / reactions),
-                                                      std::ceil(double(hr) * kappa_max / p.stability))));
-    const float hd = diffusions > 0 ? hr / float(diffusions) : 0.0f;
-    const float flame_k = p.flame_heat_transfer * hr, ign_k = ignition_.heat_transfer * hr;
-    const float cool = 1.0f - std::exp(-p.cooling_rate * hr);
-    std::vector<float> fuel_before = fuel_;
-
-    for (int r = 0; r < reactions; ++r) {
-        for (int s = 0; s < diffusions; ++s) {
-            // Jacobi: T_scratch from T, then swap. Serial: a substep is far too short to
-            // pay for starting threads.
-            for (std::size_t n = 0; n < node_count_; ++n) {
-                float acc = 0.0f, t = T_[n];
-                for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i)
-                    acc += adj_weights_[i] * (T_[adj_nodes_[i]] - t);
-                T_scratch_[n] = t + hd * p.diffusivity * acc;
-            }
-            std::swap(T_, T_scratch_);
-        }
-        // Local processes per node; exponential updates are stable for any step.
-        parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
-            for (std::size_t n = begin; n < end; ++n) {
-                float t = T_[n];
-                if (!charred_[n] && t >= p.ignition_temperature && fuel_[n] > 0.0f) {
-                    float rate = p.pre_exponential *
-                                 std::exp(-p.activation_energy / (p.gas_constant * t)) * fuel_[n];
-                    float burnt = std::min(fuel_[n], rate * hr);
-                    fuel_[n] -= burnt;
-                    t += p.combustion_heat * burnt;
-                    if (fuel_[n] <= p.char_fuel) charred_[n] = 1;
-                }
-                if (exposure_[n] > 0.0f && t < p.flame_temperature)
-                    t += (p.flame_temperature - t) * (1.0f - std::exp(-flame_k * exposure_[n]));
-                if (igniter_[n] > 0.0f && t < ignition_.temperature)
-                    t += (ignition_.temperature - t) * (1.0f - std::exp(-ign_k * igniter_[n]));
-                t += (p.ambient_temperature - t) * cool;
-                T_[n] = t;
-            }
-        });
-    }
-    const int substeps = reactions * std::max(diffusions, 1);
-    for (std::size_t n = 0; n < node_count_; ++n) rate_[n] = (fuel_before[n] - fuel_[n]) / dt;
+    react(dt);
+    diffuse(dt);
     time_ += double(dt);
+    finish_step();
+}
 
-    stats_ = {};
-    stats_.substeps = substeps;
+void BurnSim::finish_step() {
+    // Every state value finite, or an error naming it: a NaN must never reach the output
+    // silently (and the max below propagates one rather than dropping it).
+    auto check = [&](const std::vector<float>& values, const char* what) {
+        for (std::size_t n = 0; n < node_count_; ++n)
+            if (!std::isfinite(values[n]))
+                throw Error(std::string("burn: ") + what + " became non-finite at vertex " +
+                            std::to_string(vertex_of_node_[n]));
+    };
+    check(T_, "temperature");
+    check(fuel_, "fuel");
+    check(burnt_, "burnt_away");
+    check(exposure_, "flame exposure");
+
     std::size_t burning = 0, charred = 0;
-    double fuel_sum = 0.0;
+    double fuel_sum = 0.0, burnt_sum = 0.0;
+    float max_t = -std::numeric_limits<float>::infinity();
     for (std::size_t n = 0; n < node_count_; ++n) {
-        stats_.max_temperature = std::max(stats_.max_temperature, T_[n]);
+        if (!(T_[n] <= max_t)) max_t = T_[n];
         burning += rate_[n] > 0.0f;
         charred += charred_[n];
         fuel_sum += fuel_[n];
+        burnt_sum += burnt_[n];
     }
+    stats_.max_temperature = max_t;
     if (node_count_ > 0) {
         stats_.burning_fraction = float(double(burning) / double(node_count_));
         stats_.charred_fraction = float(double(charred) / double(node_count_));
         stats_.fuel_left = float(fuel_sum / double(node_count_));
+        stats_.burnt_away_fraction = float(burnt_sum / double(node_count_));
     }
-    write_outputs(rate_);
+    write_outputs();
 }
 
-void BurnSim::write_outputs(std::span<const float> step_rate) {
+void BurnSim::write_outputs() {
     const std::size_t nv = node_of_vertex_.size();
     temperature_out_.resize(nv);
     rate_out_.resize(nv);
     fuel_out_.resize(nv);
+    burnt_out_.resize(nv);
     charred_out_.resize(nv);
-    for (std::size_t v = 0; v < nv; ++v) {
-        std::uint32_t n = node_of_vertex_[v];
-        temperature_out_[v] = T_[n];
-        rate_out_[v] = step_rate[n];
-        fuel_out_[v] = fuel_[n];
-        charred_out_[v] = charred_[n];
-    }
+    parallel_for(nv, params_.threads, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t v = begin; v < end; ++v) {
+            std::uint32_t n = node_of_vertex_[v];
+            temperature_out_[v] = T_[n];
+            rate_out_[v] = rate_[n];
+            fuel_out_[v] = fuel_[n];
+            burnt_out_[v] = burnt_[n];
+            charred_out_[v] = charred_[n];
+        }
+    });
 }
 
 }  // namespace simffd::burn
