@@ -10,6 +10,10 @@
 
 #include "bench_common.hpp"
 
+#ifdef SIMFFD_BENCH_BURN
+#include <burn/burn.hpp>
+#endif
+
 namespace {
 
 using namespace simffd;
@@ -211,6 +215,34 @@ void roofline_memcpy(benchmark::State& state) {
     set_counters(state, double(bytes) / kApplyBytesPerVertex, double(bytes));
 }
 
+#ifdef SIMFFD_BENCH_BURN
+// burn/cpu/<V>/threads:<T>: one frame of BurnSim at the match scene's defaults (dt 0.25 s,
+// default BurnParams, the match-head igniter), from a state 2 s into the burn (head
+// burning, plume active). Each timed frame starts from that state (copy untimed).
+void burn_cpu(benchmark::State& state) {
+    const Mesh& mesh = matchstick(state.range(0));
+    const float dt = 0.25f;
+    burn::BurnParams params;
+    params.threads = int(state.range(1));
+    burn::BurnSim warmed(mesh.view(), params, burn::auto_ignition(mesh.view(), true), 0);
+    for (int i = 0; i < 8; ++i) warmed.step(mesh.positions, dt);
+    burn::BurnSim sim = warmed;
+    for (auto _ : state) {
+        state.PauseTiming();
+        sim = warmed;
+        state.ResumeTiming();
+        sim.step(mesh.positions, dt);
+        benchmark::DoNotOptimize(sim.temperature().data());
+    }
+    const burn::BurnStats st = sim.stats();
+    state.SetLabel("threads=" + std::to_string(params.threads) + " vertices=" + std::to_string(mesh.positions.size()) + " substeps=" + std::to_string(st.substeps) +
+                   " sweeps=" + std::to_string(st.diffusion_iterations) +
+                   " sources=" + std::to_string(st.plume_sources) + " points=" + std::to_string(st.plume_points));
+    state.counters["Mverts_per_s"] = benchmark::Counter(double(mesh.positions.size()) * double(state.iterations()) / 1e6,
+                                                        benchmark::Counter::kIsRate);
+}
+#endif
+
 void vertex_args(benchmark::internal::Benchmark* b) {
     for (long v : kVertexCounts)
         for (int t : kThreads) b->Args({v, t});
@@ -237,6 +269,15 @@ BENCHMARK(stage_cpu<Model::sheet, kAverage>)->Name("stage/cpu/sheet.average")->A
 BENCHMARK(stage_cpu<Model::sheet, kDeform>)->Name("stage/cpu/sheet.deform")->Apply(stage_args);
 BENCHMARK(stage_cpu<Model::sheet, kRelax>)->Name("stage/cpu/sheet.relax")->Apply(stage_args);
 BENCHMARK(stage_cpu<Model::sheet, kApply>)->Name("stage/cpu/sheet.apply")->Apply(stage_args);
+#ifdef SIMFFD_BENCH_BURN
+void burn_args(benchmark::internal::Benchmark* b) {
+    for (long v : {100000L, 400000L, 1000000L})
+        for (int t : kThreads) b->Args({v, t});
+    b->ArgNames({"", "threads"});
+    size_policy(b);
+}
+BENCHMARK(burn_cpu)->Name("burn/cpu")->Apply(burn_args);
+#endif
 BENCHMARK(inverse_cpu)
     ->Name("inverse/cpu")
     ->Args({1000000, 1})

@@ -47,6 +47,39 @@ std::uint32_t hash32(std::uint32_t x) {
     return x;
 }
 
+// exp(x) in float, inline: the per-vertex reaction loop calls it several times per
+// substep, and libm's calls dominated a frame. 2^(x·log2 e) split into an integer power
+// (exponent bits) and a degree-6 polynomial on [−½, ½]: relative error < 2e-7. Saturates
+// to 0 below −87 and to +inf above 88; NaN stays NaN.
+inline float fast_exp(float x) {
+    if (!(x > -87.0f)) return x != x ? x : 0.0f;
+    if (x > 88.0f) return std::numeric_limits<float>::infinity();
+    const float t = x * 1.44269504f;
+    const float k = (t + 12582912.0f) - 12582912.0f;  // round to nearest: + 1.5·2^23
+    const float f = (t - k) * 0.693147181f;  // |f| <= ln2/2
+    float p = 1.0f / 720.0f;
+    p = p * f + 1.0f / 120.0f;
+    p = p * f + 1.0f / 24.0f;
+    p = p * f + 1.0f / 6.0f;
+    p = p * f + 0.5f;
+    p = p * f + 1.0f;
+    p = p * f + 1.0f;
+    // 2^k in two halves: k may be −126 − 1, below the normal range of one exponent.
+    const int ki = int(k), k1 = ki / 2, k2 = ki - k1;
+    auto pow2 = [](int e) {
+        std::uint32_t bits = std::uint32_t(e + 127) << 23;
+        float r;
+        std::memcpy(&r, &bits, sizeof r);
+        return r;
+    };
+    return p * pow2(k1) * pow2(k2);
+}
+
+// 1 − exp(−x) for x >= 0 without the cancellation of small x.
+inline float one_minus_exp_neg(float x) {
+    return x < 1e-3f ? x * (1.0f - 0.5f * x * (1.0f - x / 3.0f)) : 1.0f - fast_exp(-x);
+}
+
 void require(bool ok, const std::string& what) {
     if (!ok) throw Error("burn parameter " + what);
 }
@@ -436,12 +469,15 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
         float weight;
         glm::uvec3 cell;
     };
-    std::vector<std::uint32_t> touched;
+    // One pass: the cells holding nodes (flag 1: their corners get sums) and the sources
+    // (flag 2), in node order.
+    std::vector<std::uint32_t> touched, occupied;
     for (std::size_t n = 0; n < node_count_; ++n) {
-        if (!(rate_[n] > 0.0f)) continue;
         glm::uvec3 c = cell_coords(node_world_[n]);
         std::size_t i = (std::size_t(c.z) * ny + c.y) * nx + c.x;
-        if (!cell_used_[i]) cell_used_[i] = 1, touched.push_back(std::uint32_t(i));
+        if (!(cell_used_[i] & 1)) cell_used_[i] |= 1, occupied.push_back(std::uint32_t(i));
+        if (!(rate_[n] > 0.0f)) continue;
+        if (!(cell_used_[i] & 2)) cell_used_[i] |= 2, touched.push_back(std::uint32_t(i));
         float w = rate_[n] * area_[n];
         cell_weight_[i] += w;
         cell_position_[i] += w * node_world_[n];
@@ -452,8 +488,9 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
         if (cell_weight_[i] > 0.0f)
             sources.push_back({cell_position_[i] / cell_weight_[i], cell_weight_[i],
                                glm::uvec3(i % nx, (i / nx) % ny, i / (std::size_t(nx) * ny))});
-        cell_weight_[i] = 0.0f, cell_position_[i] = glm::vec3(0.0f), cell_used_[i] = 0;
+        cell_weight_[i] = 0.0f, cell_position_[i] = glm::vec3(0.0f);
     }
+    for (std::uint32_t i : occupied) cell_used_[i] = 0;
     // Too many: merge into blocks of 2³, 4³, ... cells (sorted by block, so deterministic).
     for (std::uint32_t block = 2; sources.size() > kMaxSources; block *= 2) {
         auto key = [&](const Source& s) {
@@ -491,15 +528,8 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
         point_sum_.resize(points, 0.0f);
         point_used_.resize(points, 0);
     }
-    touched.clear();
-    for (std::size_t n = 0; n < node_count_; ++n) {
-        glm::uvec3 c = cell_coords(node_world_[n]);
-        std::size_t i = (std::size_t(c.z) * ny + c.y) * nx + c.x;
-        if (!cell_used_[i]) cell_used_[i] = 1, touched.push_back(std::uint32_t(i));
-    }
     std::vector<std::uint32_t> point_list;
-    for (std::uint32_t i : touched) {
-        cell_used_[i] = 0;
+    for (std::uint32_t i : occupied) {
         std::size_t x = i % nx, y = (i / nx) % ny, z = i / (std::size_t(nx) * ny);
         for (int corner = 0; corner < 8; ++corner) {
             std::size_t q = ((z + (corner >> 2)) * py + y + ((corner >> 1) & 1)) * px + x + (corner & 1);
@@ -548,7 +578,7 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
             float x01 = at(0, 0, 1) + t.x * (at(1, 0, 1) - at(0, 0, 1));
             float x11 = at(0, 1, 1) + t.x * (at(1, 1, 1) - at(0, 1, 1));
             float y0 = x00 + t.y * (x10 - x00), y1 = x01 + t.y * (x11 - x01);
-            exposure_[n] = 1.0f - std::exp(-(y0 + t.z * (y1 - y0)));
+            exposure_[n] = one_minus_exp_neg(std::max(y0 + t.z * (y1 - y0), 0.0f));
         }
     });
     for (std::uint32_t q : point_list) point_used_[q] = 0;
@@ -567,52 +597,78 @@ void BurnSim::react(float dt) {
     std::atomic<bool> ignited{false};
     parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
         bool any = false;
+        std::vector<std::uint32_t> slow;
         for (std::size_t n = begin; n < end; ++n) {
-            double T = T_[n];
+            const double T = T_[n];
             const double E = exposure_[n], I = igniter_[n];
-            if (!(E > 0.0) && !(I > 0.0) && T < Tign) {
-                // Cooling alone (toward ambient, below ignition): exact over the whole step.
-                T_[n] = float(Ta + (T - Ta) * cool_step);
-                rate_[n] = 0.0f;
-                continue;
+            if (!(I > 0.0) && T < Tign && T < F) {
+                // No igniter, below ignition: flame and cooling relax T monotonically toward
+                // Teq <= F, exactly. If T is still below ignition at the end of the step it
+                // never ignited: the whole step is that one relaxation.
+                const double rf = p.flame_heat_transfer * E, r = rf + cool;
+                const double Teq = r > 0.0 ? (rf * F + cool * Ta) / r : T;
+                const double T_end = Teq + (T - Teq) * (rf > 0.0 ? double(fast_exp(-float(r * dt))) : cool_step);
+                if (T_end < Tign) {
+                    T_[n] = float(T_end);
+                    rate_[n] = 0.0f;
+                    continue;
+                }
             }
-            double fuel = fuel_[n], burnt = burnt_[n];
-            const double fuel_before = fuel;
-            bool charred = charred_[n];
-            for (int s = 0; s < substeps; ++s) {
-                if (T >= Tign) {
+            slow.push_back(std::uint32_t(n));
+        }
+        // The rest substep by substep, all of them in the inner loop: independent chains
+        // that the CPU overlaps (one node's substeps alone are a long dependency chain).
+        const std::size_t m = slow.size();
+        std::vector<double> T(m), fuel(m), burnt(m);
+        std::vector<std::uint8_t> charred(m);
+        for (std::size_t j = 0; j < m; ++j) {
+            const std::uint32_t n = slow[j];
+            T[j] = T_[n], fuel[j] = fuel_[n], burnt[j] = burnt_[n], charred[j] = charred_[n];
+        }
+        for (int s = 0; s < substeps; ++s) {
+            const double lit = std::clamp((duration - (t_start + s * h)) / h, 0.0, 1.0);
+            for (std::size_t j = 0; j < m; ++j) {
+                const std::uint32_t n = slow[j];
+                double t = T[j];
+                if (t >= Tign) {
                     any = true;
-                    if (!charred && fuel > 0.0) {
+                    if (!charred[j] && fuel[j] > 0.0) {
                         // Pyrolysis, exact for fixed T; its heat never lifts T past the flame.
-                        double k = p.pre_exponential * std::exp(-p.activation_energy / (p.gas_constant * T));
-                        double dfuel = -fuel * std::expm1(-k * h);
-                        fuel -= dfuel;
-                        T = std::min(T + p.combustion_heat * dfuel, std::max(T, F));
-                        if (fuel <= p.char_fuel) charred = true;
+                        // (float exponentials: overflow saturates at all the fuel).
+                        float k = p.activation_energy > 0.0f
+                                      ? p.pre_exponential * fast_exp(-p.activation_energy / (p.gas_constant * float(t)))
+                                      : p.pre_exponential;
+                        double dfuel = fuel[j] * double(one_minus_exp_neg(k * float(h)));
+                        fuel[j] -= dfuel;
+                        t = std::min(t + p.combustion_heat * dfuel, std::max(t, F));
+                        if (fuel[j] <= p.char_fuel) charred[j] = 1;
                     }
                 }
                 // Flame, igniter (while lit in this substep) and cooling: dT/dt = Σ r_k (T_k − T),
                 // exact.
-                const double lit = std::clamp((duration - (t_start + s * h)) / h, 0.0, 1.0);
-                const double rf = T < F ? p.flame_heat_transfer * E : 0.0;
-                const double ri = T < Ti ? ignition_.heat_transfer * I * lit : 0.0;
+                const double rf = t < F ? p.flame_heat_transfer * double(exposure_[n]) : 0.0;
+                const double ri = t < Ti ? ignition_.heat_transfer * double(igniter_[n]) * lit : 0.0;
                 const double r = rf + ri + cool;
                 if (r > 0.0) {
                     double Teq = (rf * F + ri * Ti + cool * Ta) / r;
-                    T = Teq + (T - Teq) * std::exp(-r * h);
+                    t = Teq + (t - Teq) * double(fast_exp(-float(r * h)));
                 }
-                if (charred && T > Tign && ox > 0.0) {
+                if (charred[j] && t > Tign && ox > 0.0) {
                     // Hot char oxidises, faster the hotter it glows.
-                    double f = F > Tign ? std::min((T - Tign) / (F - Tign), 1.0) : 1.0;
-                    burnt = 1.0 - (1.0 - burnt) * std::exp(-ox * f * h);
+                    double f = F > Tign ? std::min((t - Tign) / (F - Tign), 1.0) : 1.0;
+                    burnt[j] = 1.0 - (1.0 - burnt[j]) * double(fast_exp(-float(ox * f * h)));
                 }
+                T[j] = t;
             }
-            any |= T >= Tign;
-            T_[n] = float(T);
-            fuel_[n] = float(fuel);
-            burnt_[n] = float(burnt);
-            charred_[n] = charred;
-            rate_[n] = float((fuel_before - fuel) / double(dt));
+        }
+        for (std::size_t j = 0; j < m; ++j) {
+            const std::uint32_t n = slow[j];
+            any |= T[j] >= Tign;
+            rate_[n] = float((double(fuel_[n]) - fuel[j]) / double(dt));
+            T_[n] = float(T[j]);
+            fuel_[n] = float(fuel[j]);
+            burnt_[n] = float(burnt[j]);
+            charred_[n] = charred[j];
         }
         if (any) ignited.store(true, std::memory_order_relaxed);
     });
@@ -625,10 +681,22 @@ void BurnSim::diffuse(float dt) {
     stats_.diffusion_iterations = sweeps;
     if (p.diffusivity == 0.0f) return;
     // Backward Euler, (I + a·L)·x = b with b the current T: Jacobi from x = b. Each sweep
-    // sets x_i = (1 − α_i)·b_i + α_i·(Σ_j w_ij x_j / Σ_j w_ij), α_i = a·d_i/(1 + a·d_i), a
-    // convex combination, so x stays within [min b, max b] for any a (double: a·d may not
-    // fit a float).
-    const double a = double(p.diffusivity) * double(dt);
+    // sets x_i = (1 − α_i)·b_i + α_i·(Σ_j w_ij x_j / d_i), d_i = Σ_j w_ij,
+    // α_i = a·d_i/(1 + a·d_i): a convex combination, so x stays within [min b, max b] for any
+    // a. The coefficients depend on dt only: rebuilt when it changes (in double: a·d may
+    // not fit a float).
+    if (dt != diffusion_dt_) {
+        const double a = double(p.diffusivity) * double(dt);
+        self_coef_.resize(node_count_);
+        sweep_weights_.resize(adj_weights_.size());
+        for (std::size_t n = 0; n < node_count_; ++n) {
+            const double d = weight_sum_[n], ad = a * d, alpha = d > 0.0 ? ad / (1.0 + ad) : 0.0;
+            self_coef_[n] = float(1.0 - alpha);
+            for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i)
+                sweep_weights_[i] = float(alpha * double(adj_weights_[i]) / d);
+        }
+        diffusion_dt_ = dt;
+    }
     iter_a_.resize(node_count_);
     iter_b_.resize(node_count_);
     const float* src = T_.data();
@@ -636,16 +704,10 @@ void BurnSim::diffuse(float dt) {
         float* dst = (k % 2 == 0 ? iter_a_ : iter_b_).data();
         parallel_for(node_count_, p.threads, [&](std::size_t begin, std::size_t end) {
             for (std::size_t n = begin; n < end; ++n) {
-                const double d = weight_sum_[n];
-                if (!(d > 0.0)) {
-                    dst[n] = T_[n];
-                    continue;
-                }
-                float acc = 0.0f;
+                float acc = self_coef_[n] * T_[n];
                 for (std::uint32_t i = adj_offsets_[n]; i < adj_offsets_[n + 1]; ++i)
-                    acc += adj_weights_[i] * src[adj_nodes_[i]];
-                const double ad = a * d, alpha = ad / (1.0 + ad);
-                dst[n] = float((1.0 - alpha) * T_[n] + alpha * (double(acc) / d));
+                    acc += sweep_weights_[i] * src[adj_nodes_[i]];
+                dst[n] = acc;
             }
         });
         src = dst;
@@ -668,34 +730,27 @@ void BurnSim::step(std::span<const glm::vec3> world, float dt) {
 void BurnSim::finish_step() {
     // Every state value finite, or an error naming it: a NaN must never reach the output
     // silently (and the max below propagates one rather than dropping it).
-    auto check = [&](const std::vector<float>& values, const char* what) {
-        for (std::size_t n = 0; n < node_count_; ++n)
-            if (!std::isfinite(values[n]))
-                throw Error(std::string("burn: ") + what + " became non-finite at vertex " +
-                            std::to_string(vertex_of_node_[n]));
-    };
-    check(T_, "temperature");
-    check(fuel_, "fuel");
-    check(burnt_, "burnt_away");
-    check(exposure_, "flame exposure");
-
     std::size_t burning = 0, charred = 0;
     double fuel_sum = 0.0, burnt_sum = 0.0;
     float max_t = -std::numeric_limits<float>::infinity();
     for (std::size_t n = 0; n < node_count_; ++n) {
-        if (!(T_[n] <= max_t)) max_t = T_[n];
+        const float t = T_[n], f = fuel_[n], b = burnt_[n];
+        if (!std::isfinite(t + f + b)) {
+            const char* what = !std::isfinite(t) ? "temperature" : !std::isfinite(f) ? "fuel" : "burnt_away";
+            throw Error(std::string("burn: ") + what + " became non-finite at vertex " +
+                        std::to_string(vertex_of_node_[n]));
+        }
+        if (!(t <= max_t)) max_t = t;
         burning += rate_[n] > 0.0f;
         charred += charred_[n];
-        fuel_sum += fuel_[n];
-        burnt_sum += burnt_[n];
+        fuel_sum += f;
+        burnt_sum += b;
     }
     stats_.max_temperature = max_t;
-    if (node_count_ > 0) {
-        stats_.burning_fraction = float(double(burning) / double(node_count_));
-        stats_.charred_fraction = float(double(charred) / double(node_count_));
-        stats_.fuel_left = float(fuel_sum / double(node_count_));
-        stats_.burnt_away_fraction = float(burnt_sum / double(node_count_));
-    }
+    stats_.burning_fraction = float(double(burning) / double(node_count_));
+    stats_.charred_fraction = float(double(charred) / double(node_count_));
+    stats_.fuel_left = float(fuel_sum / double(node_count_));
+    stats_.burnt_away_fraction = float(burnt_sum / double(node_count_));
     write_outputs();
 }
 

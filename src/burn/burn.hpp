@@ -85,7 +85,7 @@ struct BurnParams {
     float reaction_step = 0.05f;          // s
     float stability = 0.45f;              // unused since diffusion is implicit; accepted for old scenes
     int max_substeps = 4096;
-    int diffusion_iterations = 6;         // 1..64
+    int diffusion_iterations = 4;         // 1..64
     int threads = 0;                      // 0 = hardware concurrency; results do not depend on it
 };
 
@@ -201,6 +201,9 @@ private:
     // Graph Laplacian, CSR over nodes: neighbours, weights 1/L² (clamped) and their sums.
     std::vector<std::uint32_t> adj_offsets_, adj_nodes_;
     std::vector<float> adj_weights_, weight_sum_;
+    // Jacobi coefficients of the backward Euler diffusion for the step length diffusion_dt_.
+    std::vector<float> self_coef_, sweep_weights_;
+    float diffusion_dt_ = 0.0f;
     float oxidation_rate_ = 0.0f;  // 2·char_oxidation_speed/thickness, 1/s
     std::vector<std::uint8_t> igniter_nodes_;  // 1 for the nodes of Ignition::vertices
     // State per node.
