@@ -242,13 +242,18 @@ std::vector<std::uint32_t> match_igniter_vertices(const MeshView& mesh, float en
     return out;
 }
 
-std::vector<std::uint32_t> sheet_igniter_vertices(const MeshView& mesh) {
+std::vector<std::uint32_t> sheet_igniter_vertices(const MeshView& mesh, float radius) {
     validate_mesh(mesh);
-    return {nearest_vertex(mesh, sheet_corner(bounds_of(mesh)))};
+    require(finite(radius) && radius >= 0.0f, "radius must be >= 0");
+    const glm::vec3 corner = mesh.position(nearest_vertex(mesh, sheet_corner(bounds_of(mesh))));
+    std::vector<std::uint32_t> out;
+    for (std::size_t v = 0; v < mesh.vertex_count; ++v)
+        if (glm::length(mesh.position(v) - corner) <= radius) out.push_back(std::uint32_t(v));
+    return out;
 }
 
 Ignition auto_ignition(const MeshView& mesh, bool match, Ignition base) {
-    base.vertices = match ? match_igniter_vertices(mesh) : sheet_igniter_vertices(mesh);
+    base.vertices = match ? match_igniter_vertices(mesh) : sheet_igniter_vertices(mesh, base.radius);
     return base;
 }
 

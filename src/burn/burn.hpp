@@ -123,14 +123,18 @@ glm::vec3 nearest_surface_point(const MeshView& mesh, glm::vec3 point);
 glm::vec3 match_ignition_point(const MeshView& mesh);
 glm::vec3 sheet_ignition_point(const MeshView& mesh);
 
-// The igniter vertices of the built-in models, for Ignition::vertices: the whole +end of
-// the longest axis (every vertex within end_fraction of the length of the end, as a match
-// head is lit), or the one vertex nearest to the (min x, min y, mid z) corner. Sorted.
+// The igniter vertices of the built-in models, for Ignition::vertices (rest space, sorted,
+// never empty):
+//   - match: the whole +end of the longest axis, every vertex within end_fraction of the
+//     length of the end, as a match head is lit;
+//   - sheet: the vertex nearest to the (min x, min y, mid z) corner and every vertex within
+//     `radius` of it (a single vertex of a fine sheet is too small a flame to spread).
 std::vector<std::uint32_t> match_igniter_vertices(const MeshView& mesh, float end_fraction = 0.03f);
-std::vector<std::uint32_t> sheet_igniter_vertices(const MeshView& mesh);
+std::vector<std::uint32_t> sheet_igniter_vertices(const MeshView& mesh, float radius = 0.35f);
 
 // `base` (its temperature, duration, ...) with `vertices` set for the model: the match end
-// when `match`, else the sheet corner. Works for any mesh (third-party files included).
+// when `match`, else the sheet corner with base.radius. Works for any mesh (third-party
+// files included); validate base first (validate_ignition).
 Ignition auto_ignition(const MeshView& mesh, bool match, Ignition base = {});
 
 struct BurnStats {
