@@ -47,16 +47,17 @@ std::uint32_t hash32(std::uint32_t x) {
     return x;
 }
 
-// exp(x) in float, inline: the per-vertex reaction loop calls it several times per
-// substep, and libm's calls dominated a frame. 2^(x·log2 e) split into an integer power
-// (exponent bits) and a degree-6 polynomial on [−½, ½]: relative error < 2e-7. Saturates
-// to 0 below −87 and to +inf above 88; NaN stays NaN.
+// exp(x) in float, inline and branch-free (the per-vertex reaction loop calls it several
+// times per substep, and libm's calls dominated a frame).
+// 2^(x·log2 e) split into an integer power (exponent bits) and a degree-6 polynomial on
+// [−½ ln2, ½ ln2]: relative error < 2e-7. x is clamped to [−87, 88]: below, ~1e-38 rather
+// than 0, which every caller treats alike. Inputs are finite (NaN state is caught after the
+// step).
 inline float fast_exp(float x) {
-    if (!(x > -87.0f)) return x != x ? x : 0.0f;
-    if (x > 88.0f) return std::numeric_limits<float>::infinity();
+    x = std::min(std::max(x, -87.0f), 88.0f);
     const float t = x * 1.44269504f;
     const float k = (t + 12582912.0f) - 12582912.0f;  // round to nearest: + 1.5·2^23
-    const float f = (t - k) * 0.693147181f;  // |f| <= ln2/2
+    const float f = (t - k) * 0.693147181f;
     float p = 1.0f / 720.0f;
     p = p * f + 1.0f / 120.0f;
     p = p * f + 1.0f / 24.0f;
@@ -64,20 +65,16 @@ inline float fast_exp(float x) {
     p = p * f + 0.5f;
     p = p * f + 1.0f;
     p = p * f + 1.0f;
-    // 2^k in two halves: k may be −126 − 1, below the normal range of one exponent.
-    const int ki = int(k), k1 = ki / 2, k2 = ki - k1;
-    auto pow2 = [](int e) {
-        std::uint32_t bits = std::uint32_t(e + 127) << 23;
-        float r;
-        std::memcpy(&r, &bits, sizeof r);
-        return r;
-    };
-    return p * pow2(k1) * pow2(k2);
+    const std::uint32_t bits = std::uint32_t(int(k) + 127) << 23;  // k in [−126, 127]
+    float scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
 }
 
 // 1 − exp(−x) for x >= 0 without the cancellation of small x.
 inline float one_minus_exp_neg(float x) {
-    return x < 1e-3f ? x * (1.0f - 0.5f * x * (1.0f - x / 3.0f)) : 1.0f - fast_exp(-x);
+    const float series = x * (1.0f - 0.5f * x * (1.0f - x / 3.0f));
+    return x < 1e-3f ? series : 1.0f - fast_exp(-x);
 }
 
 void require(bool ok, const std::string& what) {
@@ -621,59 +618,56 @@ void BurnSim::react(float dt) {
             }
             slow.push_back(std::uint32_t(n));
         }
-        // The rest substep by substep, all of them in the inner loop: independent chains
-        // that the CPU overlaps (one node's substeps alone are a long dependency chain).
+        // The rest substep by substep, all of them in the inner loop: independent chains the
+        // CPU overlaps (one node's substeps alone are a long dependency chain).
+        // Float, branch-free; rates clamped to 1e30/s so sums and products stay finite.
         const std::size_t m = slow.size();
-        std::vector<double> T(m), fuel(m), burnt(m);
-        std::vector<std::uint8_t> charred(m);
+        std::vector<float> T(m), fuel(m), burnt(m), charred(m), E(m), I(m), ignited_at(m, 0.0f);
         for (std::size_t j = 0; j < m; ++j) {
             const std::uint32_t n = slow[j];
             T[j] = T_[n], fuel[j] = fuel_[n], burnt[j] = burnt_[n], charred[j] = charred_[n];
+            E[j] = std::min(p.flame_heat_transfer * exposure_[n], 1e30f);
+            I[j] = std::min(ignition_.heat_transfer * igniter_[n], 1e30f);
         }
+        const float hf = float(h), Tignf = float(Tign), Ff = float(F), Tif = float(Ti), Taf = float(Ta);
+        const float coolf = std::min(float(cool), 1e30f), oxf = std::min(float(ox), 1e30f);
+        const float Ea = p.activation_energy, R = p.gas_constant, A = p.pre_exponential, Q = p.combustion_heat;
+        const float char_fuel = p.char_fuel, inv_glow = F > Tign ? float(1.0 / (F - Tign)) : 0.0f;
         for (int s = 0; s < substeps; ++s) {
-            const double lit = std::clamp((duration - (t_start + s * h)) / h, 0.0, 1.0);
+            const float lit = float(std::clamp((duration - (t_start + s * h)) / h, 0.0, 1.0));
             for (std::size_t j = 0; j < m; ++j) {
-                const std::uint32_t n = slow[j];
-                double t = T[j];
-                if (t >= Tign) {
-                    any = true;
-                    if (!charred[j] && fuel[j] > 0.0) {
-                        // Pyrolysis, exact for fixed T; its heat never lifts T past the flame.
-                        // (float exponentials: overflow saturates at all the fuel).
-                        float k = p.activation_energy > 0.0f
-                                      ? p.pre_exponential * fast_exp(-p.activation_energy / (p.gas_constant * float(t)))
-                                      : p.pre_exponential;
-                        double dfuel = fuel[j] * double(one_minus_exp_neg(k * float(h)));
-                        fuel[j] -= dfuel;
-                        t = std::min(t + p.combustion_heat * dfuel, std::max(t, F));
-                        if (fuel[j] <= p.char_fuel) charred[j] = 1;
-                    }
-                }
-                // Flame, igniter (while lit in this substep) and cooling: dT/dt = Σ r_k (T_k − T),
-                // exact.
-                const double rf = t < F ? p.flame_heat_transfer * double(exposure_[n]) : 0.0;
-                const double ri = t < Ti ? ignition_.heat_transfer * double(igniter_[n]) * lit : 0.0;
-                const double r = rf + ri + cool;
-                if (r > 0.0) {
-                    double Teq = (rf * F + ri * Ti + cool * Ta) / r;
-                    t = Teq + (t - Teq) * double(fast_exp(-float(r * h)));
-                }
-                if (charred[j] && t > Tign && ox > 0.0) {
-                    // Hot char oxidises, faster the hotter it glows.
-                    double f = F > Tign ? std::min((t - Tign) / (F - Tign), 1.0) : 1.0;
-                    burnt[j] = 1.0 - (1.0 - burnt[j]) * double(fast_exp(-float(ox * f * h)));
-                }
+                float t = T[j], f = fuel[j];
+                // Pyrolysis, exact for fixed T; its heat never lifts T past the flame.
+                const bool burns = (t >= Tignf) & (charred[j] == 0.0f) & (f > 0.0f);
+                const float k = std::min(A * fast_exp(-Ea / (R * t)), 1e30f);
+                const float df = burns ? f * one_minus_exp_neg(k * hf) : 0.0f;
+                f -= df;
+                t = burns ? std::min(t + Q * df, std::max(t, Ff)) : t;
+                charred[j] = burns & (f <= char_fuel) ? 1.0f : charred[j];
+                ignited_at[j] = t >= Tignf ? 1.0f : ignited_at[j];
+                // Flame, igniter (while lit in this substep) and cooling:
+                // dT/dt = Σ r_k (T_k − T), exact.
+                const float rf = t < Ff ? E[j] : 0.0f, ri = t < Tif ? I[j] * lit : 0.0f;
+                const float r = rf + ri + coolf;
+                const float inv_r = 1.0f / std::max(r, 1e-30f);  // r = 0: exp(0) = 1 keeps t
+                const float Teq = (rf * inv_r) * Ff + (ri * inv_r) * Tif + (coolf * inv_r) * Taf;
+                t = Teq + (t - Teq) * fast_exp(-r * hf);
+                // Hot char oxidises, faster the hotter it glows.
+                const float glow = inv_glow > 0.0f ? std::min((t - Tignf) * inv_glow, 1.0f) : 1.0f;
+                const bool oxidises = (charred[j] != 0.0f) & (t > Tignf);
+                burnt[j] = oxidises ? 1.0f - (1.0f - burnt[j]) * fast_exp(-oxf * glow * hf) : burnt[j];
                 T[j] = t;
+                fuel[j] = f;
             }
         }
         for (std::size_t j = 0; j < m; ++j) {
             const std::uint32_t n = slow[j];
-            any |= T[j] >= Tign;
-            rate_[n] = float((double(fuel_[n]) - fuel[j]) / double(dt));
-            T_[n] = float(T[j]);
-            fuel_[n] = float(fuel[j]);
-            burnt_[n] = float(burnt[j]);
-            charred_[n] = charred[j];
+            any |= ignited_at[j] != 0.0f || T[j] >= Tignf;
+            rate_[n] = float((double(fuel_[n]) - double(fuel[j])) / double(dt));
+            T_[n] = T[j];
+            fuel_[n] = fuel[j];
+            burnt_[n] = burnt[j];
+            charred_[n] = charred[j] != 0.0f;
         }
         if (any) ignited.store(true, std::memory_order_relaxed);
     });
