@@ -137,6 +137,12 @@ std::vector<std::uint32_t> sheet_igniter_vertices(const MeshView& mesh, float ra
 // files included); validate base first (validate_ignition).
 Ignition auto_ignition(const MeshView& mesh, bool match, Ignition base = {});
 
+// Wiring, for a caller such as the CLI:
+//   - automatic igniter: BurnSim(rest, params, auto_ignition(rest, model == match, scene_ig));
+//   - --ignite X,Y,Z (world): ig.point = nearest_surface_point(world_rest_view, {X, Y, Z})
+//     with ig.vertices empty; warn when the snap moved it by more than ig.radius;
+//   - at the end: !sim.ever_ignited() → warn "nothing ignited" and report "ignited": false.
+
 struct BurnStats {
     float max_temperature = 0.0f;     // K
     float burning_fraction = 0.0f;    // vertices with dP/dt > 0
@@ -177,7 +183,8 @@ public:
     std::span<const float> pyrolysis_rate() const { return rate_out_; }
     std::span<const float> fuel() const { return fuel_out_; }
     std::span<const std::uint8_t> charred() const { return charred_out_; }
-    // 0 = intact … 1 = material gone; rises only once a vertex is charred, never falls.
+    // 0 = intact … 1 = material gone; rises smoothly only once a vertex is charred, never
+    // falls (e.g. cut holes where a triangle's vertices are all >= 0.5).
     std::span<const float> burnt_away() const { return burnt_out_; }
     // T and dP/dt as simffd fields (per vertex).
     FieldsView fields() const;
