@@ -439,31 +439,23 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
     }
 
     // The plume grid: cells over the world box, spacing emitter_cell (z: at most
-    // plume_drop, which the underside needs resolved), coarsened to at most kMaxCells.
+    // plume_drop, which the underside needs resolved), coarsened ×1.5 until at most
+    // kMaxCells fill the box and at most kMaxOccupied hold nodes: the plume's cost is
+    // bounded (points <= 8·kMaxOccupied, sources <= kMaxSources) whatever the mesh.
     constexpr double kMaxCells = 1 << 18;
-    constexpr std::size_t kMaxSources = 1024;
+    constexpr std::size_t kMaxOccupied = 2048, kMaxSources = 1024;
     const float cell = p.emitter_cell > 0.0f ? p.emitter_cell : 0.5f * p.plume_radius;
     glm::vec3 h(cell, cell, std::min(cell, p.plume_drop));
-    glm::vec3 extent = box.hi - box.lo;
+    const glm::vec3 extent = box.hi - box.lo;
     auto cells_along = [&](int a) { return std::floor(double(extent[a]) / double(h[a])) + 1.0; };
-    while (cells_along(0) * cells_along(1) * cells_along(2) > kMaxCells) h *= 1.25f;
-    const std::uint32_t nx = std::uint32_t(cells_along(0)), ny = std::uint32_t(cells_along(1)),
-                        nz = std::uint32_t(cells_along(2));
-    const std::size_t cells = std::size_t(nx) * ny * nz;
-    const std::size_t px = nx + 1, py = ny + 1;
-    const std::size_t points = px * py * (nz + 1);
-    const glm::vec3 inv_h = 1.0f / h;
+    std::uint32_t nx = 1, ny = 1, nz = 1;
+    glm::vec3 inv_h(1.0f);
     auto cell_coords = [&](glm::vec3 x) {
         glm::vec3 f = (x - box.lo) * inv_h;
         return glm::uvec3(std::min(std::uint32_t(std::max(f.x, 0.0f)), nx - 1),
                           std::min(std::uint32_t(std::max(f.y, 0.0f)), ny - 1),
                           std::min(std::uint32_t(std::max(f.z, 0.0f)), nz - 1));
     };
-    if (cell_weight_.size() < cells) {
-        cell_weight_.resize(cells, 0.0f);
-        cell_position_.resize(cells, glm::vec3(0.0f));
-        cell_used_.resize(cells, 0);
-    }
 
     // Sources: burning nodes summed per cell (rate·area-weighted centroid), in node order.
     struct Source {
@@ -471,19 +463,36 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
         float weight;
         glm::uvec3 cell;
     };
-    // One pass: the cells holding nodes (flag 1: their corners get sums) and the sources
-    // (flag 2), in node order.
     std::vector<std::uint32_t> touched, occupied;
-    for (std::size_t n = 0; n < node_count_; ++n) {
-        glm::uvec3 c = cell_coords(node_world_[n]);
-        std::size_t i = (std::size_t(c.z) * ny + c.y) * nx + c.x;
-        if (!(cell_used_[i] & 1)) cell_used_[i] |= 1, occupied.push_back(std::uint32_t(i));
-        if (!(rate_[n] > 0.0f)) continue;
-        if (!(cell_used_[i] & 2)) cell_used_[i] |= 2, touched.push_back(std::uint32_t(i));
-        float w = rate_[n] * area_[n];
-        cell_weight_[i] += w;
-        cell_position_[i] += w * node_world_[n];
+    for (;; h *= 1.5f) {
+        while (cells_along(0) * cells_along(1) * cells_along(2) > kMaxCells) h *= 1.25f;
+        nx = std::uint32_t(cells_along(0)), ny = std::uint32_t(cells_along(1)), nz = std::uint32_t(cells_along(2));
+        inv_h = 1.0f / h;
+        const std::size_t cells = std::size_t(nx) * ny * nz;
+        if (cell_weight_.size() < cells) {
+            cell_weight_.resize(cells, 0.0f);
+            cell_position_.resize(cells, glm::vec3(0.0f));
+            cell_used_.resize(cells, 0);
+        }
+        // One pass: the cells holding nodes (flag 1: their corners get sums) and the
+        // sources (flag 2), in node order.
+        touched.clear(), occupied.clear();
+        for (std::size_t n = 0; n < node_count_; ++n) {
+            glm::uvec3 c = cell_coords(node_world_[n]);
+            std::size_t i = (std::size_t(c.z) * ny + c.y) * nx + c.x;
+            if (!(cell_used_[i] & 1)) cell_used_[i] |= 1, occupied.push_back(std::uint32_t(i));
+            if (!(rate_[n] > 0.0f)) continue;
+            if (!(cell_used_[i] & 2)) cell_used_[i] |= 2, touched.push_back(std::uint32_t(i));
+            float w = rate_[n] * area_[n];
+            cell_weight_[i] += w;
+            cell_position_[i] += w * node_world_[n];
+        }
+        if (occupied.size() <= kMaxOccupied) break;
+        for (std::uint32_t i : touched) cell_weight_[i] = 0.0f, cell_position_[i] = glm::vec3(0.0f);
+        for (std::uint32_t i : occupied) cell_used_[i] = 0;
     }
+    const std::size_t px = nx + 1, py = ny + 1;
+    const std::size_t points = px * py * (nz + 1);
     std::sort(touched.begin(), touched.end());
     std::vector<Source> sources;
     for (std::uint32_t i : touched) {

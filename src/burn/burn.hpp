@@ -66,9 +66,9 @@ struct BurnParams {
     // it and what is below barely feels it. The exposure E = 1 − exp(−ΣK) heats at
     //   dT/dt = flame_heat_transfer·E·(flame_temperature − T).
     // ΣK is evaluated at the points of a world grid of spacing emitter_cell horizontally and
-    // min(emitter_cell, plume_drop) vertically (coarsened to at most 2^18 cells over the
-    // world bounding box) and interpolated trilinearly; sources are clustered per grid cell,
-    // in coarser blocks when there are more than 1024.
+    // min(emitter_cell, plume_drop) vertically (coarsened until at most 2^18 cells span the
+    // world bounding box and at most 2048 hold vertices) and interpolated trilinearly;
+    // sources are clustered per grid cell, in coarser blocks when there are more than 1024.
     float flame_temperature = 1150.0f;    // K
     float flame_heat_transfer = 1.0f;     // 1/s at full exposure
     float plume_strength = 10.0f;         // 1/units²
@@ -153,7 +153,7 @@ struct BurnStats {
     int substeps = 0;                 // reaction substeps of the latest step
     int diffusion_iterations = 0;     // Jacobi sweeps of the latest step
     int plume_sources = 0;            // clustered flame sources of the latest step (<= 1024)
-    int plume_points = 0;             // grid points the plume was summed at (<= 2^18·8)
+    int plume_points = 0;             // grid points the plume was summed at (<= 8·2048)
 };
 
 class BurnSim {
