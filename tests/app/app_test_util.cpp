@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include <unistd.h>
@@ -16,11 +17,46 @@ namespace simffd::app::test {
 
 namespace fs = std::filesystem;
 
-fs::path temp_dir(const std::string& name) {
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
     fs::path p = fs::temp_directory_path() / ("simffd_app_" + name + "_" + std::to_string(::getpid()));
     fs::remove_all(p);
     fs::create_directories(p);
     return p;
+}
+
+void remove_quietly(const fs::path& p) {
+    std::error_code ec;
+    fs::remove_all(p, ec);
+}
+
+// The directories temp_dir() made, removed at normal exit by the process that made them.
+struct ExitCleanup {
+    std::vector<std::unique_ptr<TempDir>> dirs;
+};
+
+ExitCleanup& exit_cleanup() {
+    static ExitCleanup cleanup;
+    return cleanup;
+}
+
+}  // namespace
+
+TempDir::TempDir(const std::string& name) : path_(fresh_dir(name)), owner_pid_(int(::getpid())) {}
+
+TempDir::~TempDir() {
+    if (int(::getpid()) == owner_pid_) remove_quietly(path_);
+}
+
+fs::path temp_dir(const std::string& name) {
+    auto& dirs = exit_cleanup().dirs;
+    // The same name again starts from an empty directory (the old TempDir is dropped first,
+    // so it cannot remove the new one later).
+    const fs::path p = fs::temp_directory_path() / ("simffd_app_" + name + "_" + std::to_string(::getpid()));
+    std::erase_if(dirs, [&](const std::unique_ptr<TempDir>& d) { return d->path() == p; });
+    dirs.push_back(std::make_unique<TempDir>(name));
+    return dirs.back()->path();
 }
 
 int cli(std::vector<std::string> args) {

@@ -13,7 +13,24 @@
 
 namespace simffd::app::test {
 
-// A fresh, empty directory for one test.
+// A fresh, empty directory under the system temp dir, removed with everything in it when
+// the object goes out of scope (not by a forked child that never returns to its caller).
+class TempDir {
+public:
+    explicit TempDir(const std::string& name);
+    ~TempDir();
+    TempDir(const TempDir&) = delete;
+    TempDir& operator=(const TempDir&) = delete;
+    const std::filesystem::path& path() const { return path_; }
+    operator const std::filesystem::path&() const { return path_; }
+
+private:
+    std::filesystem::path path_;
+    int owner_pid_;
+};
+
+// A fresh, empty directory for one test, removed when the test process exits normally
+// (gtest_discover_tests runs one test per process). For a narrower lifetime use TempDir.
 std::filesystem::path temp_dir(const std::string& name);
 
 // run_cli with these arguments (argv[0] added); returns the exit code.
