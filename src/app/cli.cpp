@@ -1,5 +1,6 @@
 #include "cli.hpp"
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -8,6 +9,7 @@
 #include <filesystem>
 #include <iostream>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include <unistd.h>
@@ -47,6 +49,16 @@ private:
     std::chrono::steady_clock::time_point start_;
 };
 
+// A bad option or combination of options: exit code 2.
+struct UsageError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+int usage_error(const std::string& message) {
+    std::fprintf(stderr, "simffd: %s\nRun with --help for more information.\n", message.c_str());
+    return 2;
+}
+
 }  // namespace
 
 int run_cli(int argc, char** argv) {
@@ -56,30 +68,57 @@ int run_cli(int argc, char** argv) {
     app.require_subcommand(1);
 
     // ---- run ----
-    // CLI::PositiveNumber lets "nan" and "inf" through.
-    const CLI::Validator finite_positive(
-        [](std::string& text) -> std::string {
-            char* end = nullptr;
-            const double v = std::strtod(text.c_str(), &end);
-            if (text.empty() || *end != '\0' || !std::isfinite(v) || !(v > 0.0))
-                return "must be a finite positive number, got '" + text + "'";
-            return {};
-        },
-        "POSITIVE");
+    // Validators see the text as typed, so their messages can quote it. CLI::PositiveNumber
+    // lets "nan" and "inf" through, and CLI::Range calls 2.5 "not in range" of an integer.
+    // number_in: a finite number v with lo < v <= hi, also as a float (the options are
+    // floats: 1e-50 is not > 0); `range` names the interval in messages.
+    const auto number_in = [](double lo, double hi, const std::string& range) {
+        return CLI::Validator(
+            [=](std::string& text) -> std::string {
+                char* end = nullptr;
+                const double v = std::strtod(text.c_str(), &end);
+                if (text.empty() || *end != '\0' || !std::isfinite(v))
+                    return "expected a finite number, got '" + text + "'";
+                if (!(v > lo && v <= hi && float(v) > float(lo)))
+                    return "must be in " + range + ", got '" + text + "'";
+                return {};
+            },
+            range);
+    };
+    const auto integer_in = [](long long lo, long long hi) {
+        const std::string range = std::to_string(lo) + ".." + std::to_string(hi);
+        return CLI::Validator(
+            [=](std::string& text) -> std::string {
+                long long v = 0;
+                const char* first = text.data() + (text.size() > 1 && text[0] == '+' ? 1 : 0);
+                const char* last = text.data() + text.size();
+                const auto [ptr, ec] = std::from_chars(first, last, v);
+                if (text.empty() || ptr != last || ec == std::errc::invalid_argument)
+                    return "expected an integer, got '" + text + "'";
+                if (ec == std::errc::result_out_of_range || v < lo || v > hi)
+                    return "must be in " + range + ", got '" + text + "'";
+                return {};
+            },
+            range);
+    };
+    const CLI::Validator finite_positive = number_in(0.0, 3.4e38, "(0, 3.4e38]");
+    const CLI::Validator not_empty(
+        [](std::string& text) -> std::string { return text.empty() ? "must not be empty" : ""; }, "TEXT");
     CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, SCENE.json, or --mesh FILE");
-    std::string target, mesh_file, model, out, backend;
+    std::string target, mesh_file, model, backend;
+    std::optional<std::string> out;
     std::optional<int> frames, width, height, substeps, contact_columns, contact_frames;
     std::optional<float> dt, tolerance;
     std::optional<std::uint32_t> seed;
     std::optional<std::size_t> vertices;
     bool verify = false, export_meshes = false, no_render = false, quiet = false;
     run->add_option("scene", target, "match | sheet | path to a scene .json");
-    run->add_option("--mesh", mesh_file, "Mesh file to burn (OBJ, PLY, STL, OFF, glTF, ...)");
+    run->add_option("--mesh", mesh_file, "Mesh file to burn (OBJ, PLY, STL, OFF, glTF, ...)")->check(not_empty);
     run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet"}));
-    run->add_option("--frames", frames, "Frames to simulate and render")->check(CLI::Range(1, 100000));
-    run->add_option("--dt", dt, "Simulated seconds per frame")->check(finite_positive);
-    run->add_option("--substeps", substeps, "Burn + deform steps per frame")->check(CLI::Range(1, 1000));
-    run->add_option("--out", out, "Output directory (default out/)");
+    run->add_option("--frames", frames, "Frames to simulate and render")->check(integer_in(1, 100000));
+    run->add_option("--dt", dt, "Simulated seconds per frame")->check(number_in(0.0, 60.0, "(0, 60] s"));
+    run->add_option("--substeps", substeps, "Burn + deform steps per frame")->check(integer_in(1, 1000));
+    run->add_option("--out", out, "Output directory (default out/)")->check(not_empty);
     run->add_option("--backend", backend, "Deformer backend (default vulkan)")
         ->check(CLI::IsMember({"vulkan", "cpu"}));
     run->add_flag("--verify", verify,
@@ -89,13 +128,14 @@ int run_cli(int argc, char** argv) {
         ->check(finite_positive);
     run->add_flag("--export-meshes", export_meshes, "Write DIR/meshes/frame_NNNN.obj");
     run->add_flag("--no-render", no_render, "No PNG frames or contact sheet (no Vulkan needed with --backend cpu)");
-    run->add_option("--width", width, "Image width in pixels")->check(CLI::Range(16, 8192));
-    run->add_option("--height", height, "Image height in pixels")->check(CLI::Range(16, 8192));
-    run->add_option("--seed", seed, "Seed of the fuel variation and the sheet's random fold axes");
+    run->add_option("--width", width, "Image width in pixels")->check(integer_in(16, 8192));
+    run->add_option("--height", height, "Image height in pixels")->check(integer_in(16, 8192));
+    run->add_option("--seed", seed, "Seed of the fuel variation and the sheet's random fold axes")
+        ->check(integer_in(0, 4294967295LL));
     run->add_option("--vertices", vertices, "Target vertex count of the built-in mesh")
-        ->check(CLI::Range(16, 4000000));
-    run->add_option("--contact-columns", contact_columns, "Columns of contact_sheet.png")->check(CLI::Range(1, 64));
-    run->add_option("--contact-frames", contact_frames, "Frames shown in contact_sheet.png")->check(CLI::Range(1, 1024));
+        ->check(integer_in(16, 4000000));
+    run->add_option("--contact-columns", contact_columns, "Columns of contact_sheet.png")->check(integer_in(1, 64));
+    run->add_option("--contact-frames", contact_frames, "Frames shown in contact_sheet.png")->check(integer_in(1, 1024));
     run->add_flag("--quiet,-q", quiet, "No progress bar or summary on stderr");
 
     // ---- scene ----
@@ -106,9 +146,10 @@ int run_cli(int argc, char** argv) {
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        // Prints help or the usage error. CLI11's own codes (105, 109, ...) become the
-        // documented 2; --help and --version stay 0.
-        return app.exit(e) == 0 ? 0 : 2;
+        // --help and --version print to stdout and exit 0. A usage error is one line in the
+        // documented form, and CLI11's own codes (105, 109, ...) become the documented 2.
+        if (e.get_exit_code() == 0) return app.exit(e);
+        return usage_error(e.what());
     }
 
     try {
@@ -117,11 +158,13 @@ int run_cli(int argc, char** argv) {
             return 0;
         }
 
+        if (!model.empty() && mesh_file.empty())
+            throw UsageError("--model applies to --mesh only (the scene's model is its \"model\" key)");
         Scene scene;
         if (!mesh_file.empty()) {
             std::string m = !model.empty() ? model : (target == "sheet" ? "sheet" : "match");
             if (!target.empty() && target != "match" && target != "sheet")
-                throw Error("give either a scene file or --mesh, not both");
+                throw UsageError("give either a scene file or --mesh, not both");
             scene = builtin_scene(m);
             scene.name = std::filesystem::path(mesh_file).stem().string();
             scene.mesh.file = mesh_file;
@@ -132,14 +175,12 @@ int run_cli(int argc, char** argv) {
         } else {
             throw Error("nothing to run: give match, sheet, a scene .json, or --mesh FILE (see simffd run --help)");
         }
-        if (!model.empty() && mesh_file.empty() && (target == "match" || target == "sheet") && model != target)
-            throw Error("--model applies to --mesh only");
 
         RunSettings& r = scene.run;
         if (frames) r.frames = *frames;
         if (dt) r.dt = *dt;
         if (substeps) r.substeps = *substeps;
-        if (!out.empty()) r.out = out;
+        if (out) r.out = *out;
         if (!backend.empty()) r.backend = backend;
         if (verify) r.verify = true;
         if (tolerance) r.verify_tolerance = *tolerance;
@@ -163,6 +204,8 @@ int run_cli(int argc, char** argv) {
             std::fprintf(stderr, "simffd: verification failed: max GPU-CPU error %.3e > tolerance %.3e\n",
                          result.verify.max(), double(scene.run.verify_tolerance));
         return result.exit_code;
+    } catch (const UsageError& e) {
+        return usage_error(e.what());
     } catch (const std::exception& e) {
         std::fprintf(stderr, "simffd: error: %s\n", e.what());
         return 1;
