@@ -1,9 +1,12 @@
 #include "scene.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <system_error>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -77,7 +80,50 @@ std::string enum_name(E e) {
     return "?";
 }
 
-json vec3_json(glm::vec3 v) { return json::array({v.x, v.y, v.z}); }
+// A float as the double of its shortest decimal (0.02f → 0.02, not 0.019999999552965164),
+// so that the JSON prints what was written and parses back to the same float.
+double shortest_double(float f) {
+    char text[32];
+    const auto written = std::to_chars(text, text + sizeof text, f);
+    double d = 0.0;
+    const auto parsed = std::from_chars(text, written.ptr, d);
+    if (written.ec != std::errc() || parsed.ec != std::errc() || float(d) != f) return double(f);
+    return d;
+}
+
+// ---- writing ------------------------------------------------------------------------------
+class Writer {
+public:
+    explicit Writer(json& j) : j_(j) { j_ = json::object(); }
+
+    template <class T>
+    void field(const char* k, const T& v) {
+        j_[k] = value(v);
+    }
+    template <class F>
+    void object(const char* k, F&& fields) {
+        Writer w(j_[k]);
+        fields(w);
+    }
+
+private:
+    static double value(float v) { return shortest_double(v); }
+    static json value(glm::vec3 v) { return json::array({value(v.x), value(v.y), value(v.z)}); }
+    static json value(const glm::mat4& m) {
+        json a = json::array();
+        for (int i = 0; i < 16; ++i) a.push_back(value(m[i / 4][i % 4]));  // column-major
+        return a;
+    }
+    template <class T>
+    static json value(const T& v) {
+        if constexpr (std::is_enum_v<T>)
+            return enum_name(v);
+        else
+            return v;
+    }
+
+    json& j_;
+};
 
 // ---- reading with key-path errors and unknown-key checks --------------------------------
 class Reader {
@@ -182,6 +228,21 @@ public:
         }
     }
 
+    // The interface describe_scene() uses (the same as Writer's).
+    template <class T>
+    void field(const char* k, T& v) {
+        if constexpr (std::is_enum_v<T>)
+            get_enum(k, v);
+        else
+            get(k, v);
+    }
+    template <class F>
+    void object(const char* k, F&& fields) {
+        if (!has(k)) return;
+        Reader r = object(k);
+        fields(r);
+    }
+
     [[noreturn]] void fail(const std::string& what) const { throw Error("scene: " + what); }
     // JSON has no NaN/Inf, but 1e999 parses as Inf and 1e39 overflows a float: both are
     // errors naming the key, never a silent Inf.
@@ -200,107 +261,129 @@ private:
     std::set<std::string> used_;
 };
 
+// The scene's JSON schema (src/app/README.md), written once: scene_to_json walks it with a
+// Writer, scene_from_json with a Reader (which rejects unknown keys and wrong types, naming
+// the key path). `S` is Scene or const Scene.
+template <class Io, class S>
+void describe_scene(Io& io, S& s) {
+    io.field("name", s.name);
+    io.field("model", s.model);
+    io.object("mesh", [&](auto& x) {
+        x.field("file", s.mesh.file);
+        x.field("target_vertices", s.mesh.target_vertices);
+        x.field("normalize", s.mesh.normalize);
+    });
+    auto& d = s.deformer;
+    io.object("deformer", [&](auto& x) {
+        x.field("padding", d.padding);
+        x.field("explicit_frame", d.explicit_frame);
+        x.object("frame", [&](auto& f) {
+            f.field("origin", d.frame.origin);
+            f.field("x", d.frame.x);
+            f.field("y", d.frame.y);
+            f.field("z", d.frame.z);
+        });
+        x.field("object_to_world", d.object_to_world);
+        x.field("threads", d.threads);
+        x.object("match", [&](auto& m) {
+            m.field("cells", d.match.cells);
+            m.field("alpha", d.match.alpha);
+            m.field("beta", d.match.beta);
+            m.field("temperature_threshold", d.match.temperature_threshold);
+            m.field("pyrolysis_threshold", d.match.pyrolysis_threshold);
+            m.field("max_angle", d.match.max_angle);
+            m.field("instantaneous", d.match.instantaneous);
+            m.field("anchor", d.match.anchor);
+        });
+        x.object("sheet", [&](auto& p) {
+            p.field("cells_x", d.sheet.cells_x);
+            p.field("cells_y", d.sheet.cells_y);
+            p.field("alpha", d.sheet.alpha);
+            p.field("beta", d.sheet.beta);
+            p.field("temperature_threshold", d.sheet.temperature_threshold);
+            p.field("pyrolysis_threshold", d.sheet.pyrolysis_threshold);
+            p.field("max_fold", d.sheet.max_fold);
+            p.field("instantaneous", d.sheet.instantaneous);
+            p.field("lift", d.sheet.lift);
+            p.field("pull", d.sheet.pull);
+            p.field("falloff", d.sheet.falloff);
+            p.field("window", d.sheet.window);
+            p.field("axis_policy", d.sheet.axis_policy);
+            p.field("seed", d.sheet.seed);
+        });
+        x.object("relax", [&](auto& r) {
+            r.field("tau", d.relax.tau);
+            r.field("omega", d.relax.omega);
+            r.field("iterations", d.relax.iterations);
+        });
+    });
+    auto& b = s.burn;
+    io.object("burn", [&](auto& x) {
+        x.field("ambient_temperature", b.ambient_temperature);
+        x.field("initial_fuel", b.initial_fuel);
+        x.field("fuel_noise", b.fuel_noise);
+        x.field("diffusivity", b.diffusivity);
+        x.field("cooling_rate", b.cooling_rate);
+        x.field("ignition_temperature", b.ignition_temperature);
+        x.field("pre_exponential", b.pre_exponential);
+        x.field("activation_energy", b.activation_energy);
+        x.field("gas_constant", b.gas_constant);
+        x.field("char_fuel", b.char_fuel);
+        x.field("combustion_heat", b.combustion_heat);
+        x.field("flame_temperature", b.flame_temperature);
+        x.field("flame_heat_transfer", b.flame_heat_transfer);
+        x.field("plume_strength", b.plume_strength);
+        x.field("plume_reference_rate", b.plume_reference_rate);
+        x.field("plume_radius", b.plume_radius);
+        x.field("plume_spread", b.plume_spread);
+        x.field("plume_rise", b.plume_rise);
+        x.field("plume_drop", b.plume_drop);
+        x.field("emitter_cell", b.emitter_cell);
+        x.field("reaction_step", b.reaction_step);
+        x.field("stability", b.stability);
+        x.field("max_substeps", b.max_substeps);
+        x.field("threads", b.threads);
+    });
+    io.object("ignition", [&](auto& x) {
+        x.field("auto", s.ignition.auto_point);
+        x.field("point", s.ignition.ignition.point);
+        x.field("radius", s.ignition.ignition.radius);
+        x.field("temperature", s.ignition.ignition.temperature);
+        x.field("duration", s.ignition.ignition.duration);
+        x.field("heat_transfer", s.ignition.ignition.heat_transfer);
+    });
+    io.object("camera", [&](auto& x) {
+        x.field("azimuth_deg", s.camera.azimuth_deg);
+        x.field("elevation_deg", s.camera.elevation_deg);
+        x.field("fov_deg", s.camera.fov_deg);
+        x.field("margin", s.camera.margin);
+        x.field("target_offset", s.camera.target_offset);
+    });
+    auto& r = s.run;
+    io.object("run", [&](auto& x) {
+        x.field("frames", r.frames);
+        x.field("dt", r.dt);
+        x.field("substeps", r.substeps);
+        x.field("width", r.width);
+        x.field("height", r.height);
+        x.field("seed", r.seed);
+        x.field("backend", r.backend);
+        x.field("verify", r.verify);
+        x.field("verify_tolerance", r.verify_tolerance);
+        x.field("export_meshes", r.export_meshes);
+        x.field("render", r.render);
+        x.field("out", r.out);
+        x.field("contact_columns", r.contact_columns);
+        x.field("contact_frames", r.contact_frames);
+    });
+}
+
 }  // namespace
 
 json scene_to_json(const Scene& s) {
-    const DeformerSettings& d = s.deformer;
-    const MatchParams& m = d.match;
-    const SheetParams& sh = d.sheet;
-    const burn::BurnParams& b = s.burn;
-    const burn::Ignition& ig = s.ignition.ignition;
-    json matrix = json::array();
-    for (int i = 0; i < 16; ++i) matrix.push_back(d.object_to_world[i / 4][i % 4]);
     json j;
-    j["name"] = s.name;
-    j["model"] = enum_name(s.model);
-    j["mesh"] = {{"file", s.mesh.file},
-                 {"target_vertices", s.mesh.target_vertices},
-                 {"normalize", s.mesh.normalize}};
-    j["deformer"] = {
-        {"padding", d.padding},
-        {"explicit_frame", d.explicit_frame},
-        {"frame",
-         {{"origin", vec3_json(d.frame.origin)},
-          {"x", vec3_json(d.frame.x)},
-          {"y", vec3_json(d.frame.y)},
-          {"z", vec3_json(d.frame.z)}}},
-        {"object_to_world", matrix},
-        {"threads", d.threads},
-        {"match",
-         {{"cells", m.cells},
-          {"alpha", m.alpha},
-          {"beta", m.beta},
-          {"temperature_threshold", m.temperature_threshold},
-          {"pyrolysis_threshold", m.pyrolysis_threshold},
-          {"max_angle", m.max_angle},
-          {"instantaneous", m.instantaneous},
-          {"anchor", enum_name(m.anchor)}}},
-        {"sheet",
-         {{"cells_x", sh.cells_x},
-          {"cells_y", sh.cells_y},
-          {"alpha", sh.alpha},
-          {"beta", sh.beta},
-          {"temperature_threshold", sh.temperature_threshold},
-          {"pyrolysis_threshold", sh.pyrolysis_threshold},
-          {"max_fold", sh.max_fold},
-          {"instantaneous", sh.instantaneous},
-          {"lift", sh.lift},
-          {"pull", sh.pull},
-          {"falloff", sh.falloff},
-          {"window", enum_name(sh.window)},
-          {"axis_policy", enum_name(sh.axis_policy)},
-          {"seed", sh.seed}}},
-        {"relax", {{"tau", d.relax.tau}, {"omega", d.relax.omega}, {"iterations", d.relax.iterations}}}};
-    j["burn"] = {{"ambient_temperature", b.ambient_temperature},
-                 {"initial_fuel", b.initial_fuel},
-                 {"fuel_noise", b.fuel_noise},
-                 {"diffusivity", b.diffusivity},
-                 {"cooling_rate", b.cooling_rate},
-                 {"ignition_temperature", b.ignition_temperature},
-                 {"pre_exponential", b.pre_exponential},
-                 {"activation_energy", b.activation_energy},
-                 {"gas_constant", b.gas_constant},
-                 {"char_fuel", b.char_fuel},
-                 {"combustion_heat", b.combustion_heat},
-                 {"flame_temperature", b.flame_temperature},
-                 {"flame_heat_transfer", b.flame_heat_transfer},
-                 {"plume_strength", b.plume_strength},
-                 {"plume_reference_rate", b.plume_reference_rate},
-                 {"plume_radius", b.plume_radius},
-                 {"plume_spread", b.plume_spread},
-                 {"plume_rise", b.plume_rise},
-                 {"plume_drop", b.plume_drop},
-                 {"emitter_cell", b.emitter_cell},
-                 {"reaction_step", b.reaction_step},
-                 {"stability", b.stability},
-                 {"max_substeps", b.max_substeps},
-                 {"threads", b.threads}};
-    j["ignition"] = {{"auto", s.ignition.auto_point},
-                     {"point", vec3_json(ig.point)},
-                     {"radius", ig.radius},
-                     {"temperature", ig.temperature},
-                     {"duration", ig.duration},
-                     {"heat_transfer", ig.heat_transfer}};
-    j["camera"] = {{"azimuth_deg", s.camera.azimuth_deg},
-                   {"elevation_deg", s.camera.elevation_deg},
-                   {"fov_deg", s.camera.fov_deg},
-                   {"margin", s.camera.margin},
-                   {"target_offset", vec3_json(s.camera.target_offset)}};
-    const RunSettings& r = s.run;
-    j["run"] = {{"frames", r.frames},
-                {"dt", r.dt},
-                {"substeps", r.substeps},
-                {"width", r.width},
-                {"height", r.height},
-                {"seed", r.seed},
-                {"backend", r.backend},
-                {"verify", r.verify},
-                {"verify_tolerance", r.verify_tolerance},
-                {"export_meshes", r.export_meshes},
-                {"render", r.render},
-                {"out", r.out},
-                {"contact_columns", r.contact_columns},
-                {"contact_frames", r.contact_frames}};
+    Writer w(j);
+    describe_scene(w, s);
     return j;
 }
 
@@ -308,131 +391,11 @@ Scene scene_from_json(const json& j) {
     Scene s;
     {
         Reader top(j, "");
+        // A file starts from the built-in scene of its model.
         Model model = Model::match;
-        top.get_enum("model", model);
+        top.field("model", model);
         s = builtin_scene(model == Model::match ? "match" : "sheet");
-        top.get("name", s.name);
-        if (top.has("mesh")) {
-            Reader r = top.object("mesh");
-            r.get("file", s.mesh.file);
-            r.get("target_vertices", s.mesh.target_vertices);
-            r.get("normalize", s.mesh.normalize);
-        }
-        if (top.has("deformer")) {
-            DeformerSettings& d = s.deformer;
-            Reader r = top.object("deformer");
-            r.get("padding", d.padding);
-            r.get("explicit_frame", d.explicit_frame);
-            if (r.has("frame")) {
-                Reader f = r.object("frame");
-                f.get("origin", d.frame.origin);
-                f.get("x", d.frame.x);
-                f.get("y", d.frame.y);
-                f.get("z", d.frame.z);
-            }
-            r.get("object_to_world", d.object_to_world);
-            r.get("threads", d.threads);
-            if (r.has("match")) {
-                MatchParams& m = d.match;
-                Reader x = r.object("match");
-                x.get("cells", m.cells);
-                x.get("alpha", m.alpha);
-                x.get("beta", m.beta);
-                x.get("temperature_threshold", m.temperature_threshold);
-                x.get("pyrolysis_threshold", m.pyrolysis_threshold);
-                x.get("max_angle", m.max_angle);
-                x.get("instantaneous", m.instantaneous);
-                x.get_enum("anchor", m.anchor);
-            }
-            if (r.has("sheet")) {
-                SheetParams& p = d.sheet;
-                Reader x = r.object("sheet");
-                x.get("cells_x", p.cells_x);
-                x.get("cells_y", p.cells_y);
-                x.get("alpha", p.alpha);
-                x.get("beta", p.beta);
-                x.get("temperature_threshold", p.temperature_threshold);
-                x.get("pyrolysis_threshold", p.pyrolysis_threshold);
-                x.get("max_fold", p.max_fold);
-                x.get("instantaneous", p.instantaneous);
-                x.get("lift", p.lift);
-                x.get("pull", p.pull);
-                x.get("falloff", p.falloff);
-                x.get_enum("window", p.window);
-                x.get_enum("axis_policy", p.axis_policy);
-                x.get("seed", p.seed);
-            }
-            if (r.has("relax")) {
-                Reader x = r.object("relax");
-                x.get("tau", d.relax.tau);
-                x.get("omega", d.relax.omega);
-                x.get("iterations", d.relax.iterations);
-            }
-        }
-        if (top.has("burn")) {
-            burn::BurnParams& b = s.burn;
-            Reader r = top.object("burn");
-            r.get("ambient_temperature", b.ambient_temperature);
-            r.get("initial_fuel", b.initial_fuel);
-            r.get("fuel_noise", b.fuel_noise);
-            r.get("diffusivity", b.diffusivity);
-            r.get("cooling_rate", b.cooling_rate);
-            r.get("ignition_temperature", b.ignition_temperature);
-            r.get("pre_exponential", b.pre_exponential);
-            r.get("activation_energy", b.activation_energy);
-            r.get("gas_constant", b.gas_constant);
-            r.get("char_fuel", b.char_fuel);
-            r.get("combustion_heat", b.combustion_heat);
-            r.get("flame_temperature", b.flame_temperature);
-            r.get("flame_heat_transfer", b.flame_heat_transfer);
-            r.get("plume_strength", b.plume_strength);
-            r.get("plume_reference_rate", b.plume_reference_rate);
-            r.get("plume_radius", b.plume_radius);
-            r.get("plume_spread", b.plume_spread);
-            r.get("plume_rise", b.plume_rise);
-            r.get("plume_drop", b.plume_drop);
-            r.get("emitter_cell", b.emitter_cell);
-            r.get("reaction_step", b.reaction_step);
-            r.get("stability", b.stability);
-            r.get("max_substeps", b.max_substeps);
-            r.get("threads", b.threads);
-        }
-        if (top.has("ignition")) {
-            burn::Ignition& ig = s.ignition.ignition;
-            Reader r = top.object("ignition");
-            r.get("auto", s.ignition.auto_point);
-            r.get("point", ig.point);
-            r.get("radius", ig.radius);
-            r.get("temperature", ig.temperature);
-            r.get("duration", ig.duration);
-            r.get("heat_transfer", ig.heat_transfer);
-        }
-        if (top.has("camera")) {
-            Reader r = top.object("camera");
-            r.get("azimuth_deg", s.camera.azimuth_deg);
-            r.get("elevation_deg", s.camera.elevation_deg);
-            r.get("fov_deg", s.camera.fov_deg);
-            r.get("margin", s.camera.margin);
-            r.get("target_offset", s.camera.target_offset);
-        }
-        if (top.has("run")) {
-            RunSettings& x = s.run;
-            Reader r = top.object("run");
-            r.get("frames", x.frames);
-            r.get("dt", x.dt);
-            r.get("substeps", x.substeps);
-            r.get("width", x.width);
-            r.get("height", x.height);
-            r.get("seed", x.seed);
-            r.get("backend", x.backend);
-            r.get("verify", x.verify);
-            r.get("verify_tolerance", x.verify_tolerance);
-            r.get("export_meshes", x.export_meshes);
-            r.get("render", x.render);
-            r.get("out", x.out);
-            r.get("contact_columns", x.contact_columns);
-            r.get("contact_frames", x.contact_frames);
-        }
+        describe_scene(top, s);
     }
     validate_scene(s);
     return s;

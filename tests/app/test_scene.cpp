@@ -1,4 +1,7 @@
 // Scenes and their JSON: round trips, partial files, errors that name the key.
+#include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 
@@ -74,6 +77,62 @@ TEST(Scene, ErrorsNameTheKey) {
               std::string::npos);
     EXPECT_NE(message(R"({"run": {"frames": 0}})").find("run.frames"), std::string::npos);
     EXPECT_NE(message(R"([1, 2])").find("object"), std::string::npos);
+}
+
+TEST(Scene, FloatsArePrintedShortest) {
+    const std::string text = scene_to_json(builtin_scene("match")).dump();
+    EXPECT_NE(text.find("\"char_fuel\":0.02,"), std::string::npos) << text;
+    EXPECT_NE(text.find("\"ambient_temperature\":293.15,"), std::string::npos) << text;
+    EXPECT_EQ(text.find("0.0199999"), std::string::npos) << text;
+    EXPECT_EQ(text.find("99999"), std::string::npos) << text;
+}
+
+TEST(Scene, FloatsSurviveTheTextBitForBit) {
+    // Shortest is not lossy: awkward floats come back as the same float.
+    for (float v : {0.1f, 1.0f / 3.0f, 293.15f, 1e-38f, 1.17549435e-38f, 3.4028235e38f,
+                    std::nextafter(0.02f, 1.0f), std::nextafter(0.02f, 0.0f), 16777217.0f}) {
+        Scene s = builtin_scene("match");
+        s.burn.emitter_cell = v;
+        s.camera.target_offset = {v, -v, 0.5f * v};
+        s.deformer.object_to_world[3][1] = v;
+        const Scene back = scene_from_json(json::parse(scene_to_json(s).dump()));
+        EXPECT_EQ(back.burn.emitter_cell, v);
+        EXPECT_EQ(back.camera.target_offset, s.camera.target_offset);
+        EXPECT_EQ(back.deformer.object_to_world[3][1], v);
+    }
+}
+
+// The reader and the writer walk one field list: every key the writer prints is read (a
+// wrong type there is an error naming that key), and nothing else is accepted.
+TEST(Scene, EveryWrittenKeyIsReadAndChecked) {
+    const json full = scene_to_json(builtin_scene("sheet"));
+    int leaves = 0;
+    const json flat = full.flatten();
+    for (const auto& item : flat.items()) {
+        // flatten() splits arrays into elements: check the array itself.
+        std::string pointer = item.key();
+        const auto last = pointer.rfind('/');
+        if (std::isdigit(static_cast<unsigned char>(pointer[last + 1]))) pointer.resize(last);
+        json j = full;
+        j[json::json_pointer(pointer)] = json::object({{"nested", 1}});
+        std::string path = pointer.substr(1);
+        std::replace(path.begin(), path.end(), '/', '.');
+        std::string message = "(no error)";
+        try {
+            scene_from_json(j);
+        } catch (const Error& e) {
+            message = e.what();
+        }
+        EXPECT_NE(message.find(path), std::string::npos) << path << ": " << message;
+        ++leaves;
+    }
+    EXPECT_GT(leaves, 90);
+    for (const char* object : {"", "/mesh", "/deformer", "/deformer/frame", "/deformer/match",
+                               "/deformer/sheet", "/deformer/relax", "/burn", "/ignition", "/camera", "/run"}) {
+        json j = full;
+        j[json::json_pointer(std::string(object) + "/no_such_key")] = 1;
+        EXPECT_THROW(scene_from_json(j), Error) << object;
+    }
 }
 
 TEST(Scene, CliPrintsBuiltinScenesAndRejectsBadScenes) {
