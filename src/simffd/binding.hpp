@@ -11,6 +11,7 @@
 
 #include <simffd/lattice.hpp>
 #include <simffd/mesh.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
@@ -20,7 +21,7 @@ enum class Model { match, sheet };
 // Sheet: face = 2·(i + n_x·j) + side, side 0: top (+z) 1: bottom (−z).
 enum MatchSide : int { kPlusX = 0, kMinusX = 1, kPlusY = 2, kMinusY = 3 };
 enum SheetSide : int { kTop = 0, kBottom = 1 };
-std::size_t proxy_face_count(const Lattice& lattice, Model model);
+SIMFFD_API std::size_t proxy_face_count(const Lattice& lattice, Model model);
 
 // CSR: the triangles of face f are triangles[offsets[f] .. offsets[f+1]), in ascending
 // order, with their rest-space areas in areas[] at the same positions.
@@ -33,7 +34,7 @@ struct FaceBins {
 
 // Assign every triangle once to a proxy face (cylindrical map for the match, orthogonal for
 // the sheet; end caps and rims left out), DESIGN §3. The mesh must be valid.
-FaceBins bin_triangles(const MeshView& mesh, const Lattice& lattice, Model model);
+SIMFFD_API FaceBins bin_triangles(const MeshView& mesh, const Lattice& lattice, Model model);
 
 // The unique edges of the lattice's tetrahedra, with rest lengths, and for every lattice
 // vertex the springs touching it: neighbours[offsets[v] .. offsets[v+1]) are the other
@@ -45,6 +46,6 @@ struct Springs {
     std::vector<std::uint32_t> neighbours;
     std::vector<float> rest_lengths;
 };
-Springs build_springs(const Lattice& lattice);
+SIMFFD_API Springs build_springs(const Lattice& lattice);
 
 }  // namespace simffd

@@ -15,6 +15,7 @@
 #include <simffd/mesh.hpp>
 #include <simffd/relax.hpp>
 #include <simffd/sheet.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
@@ -32,7 +33,7 @@ struct DeformerSettings {
 };
 
 // Throws simffd::Error for any parameter out of its documented range.
-void validate_settings(const DeformerSettings& settings);
+SIMFFD_API void validate_settings(const DeformerSettings& settings);
 
 // What is built once per mesh: the fitted lattice and the tables every step gathers over.
 struct Binding {
@@ -44,7 +45,7 @@ struct Binding {
     std::vector<std::uint8_t> pinned;  // per lattice vertex
 };
 // Validates mesh and settings, fits the lattice, bins triangles, builds springs.
-Binding make_binding(const MeshView& mesh, const DeformerSettings& settings);
+SIMFFD_API Binding make_binding(const MeshView& mesh, const DeformerSettings& settings);
 
 // Every stage's output of the latest step (DESIGN §7), in the same layout for both backends.
 struct StageData {
@@ -63,7 +64,7 @@ struct StepStats {
     std::size_t inverted_tets = 0;    // tets of the relaxed lattice with det F <= 0
 };
 
-class Deformer {
+class SIMFFD_API Deformer {
 public:
     virtual ~Deformer() = default;
     // Runs every stage once with these fields; dt > 0 and finite (seconds).
@@ -77,7 +78,7 @@ public:
 };
 
 // The reference backend: plain loops, the same formulas as the shaders.
-class CpuDeformer final : public Deformer {
+class SIMFFD_API CpuDeformer final : public Deformer {
 public:
     // Copies the mesh (the view need not outlive the deformer).
     CpuDeformer(const MeshView& mesh, const DeformerSettings& settings);

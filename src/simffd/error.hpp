@@ -4,10 +4,11 @@
 
 #include <stdexcept>
 #include <string>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
-class Error : public std::runtime_error {
+class SIMFFD_API Error : public std::runtime_error {
 public:
     using std::runtime_error::runtime_error;
 };

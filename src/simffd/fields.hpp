@@ -9,6 +9,7 @@
 
 #include <simffd/binding.hpp>
 #include <simffd/mesh.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
@@ -26,14 +27,14 @@ struct FieldsView {
 
 // Throws simffd::Error when a pointer is null or `count` is not the mesh's vertex (or
 // triangle) count.
-void validate_fields(const FieldsView& fields, const MeshView& mesh);
+SIMFFD_API void validate_fields(const FieldsView& fields, const MeshView& mesh);
 
 // Per proxy face (T, dP/dt, total area, 0): the area-weighted means; area 0 marks an empty
 // face (T and dP/dt are then 0). Gathers in the fixed CSR order, so it is deterministic.
 // Faces are split over `threads` threads (0: hardware concurrency) by their triangle
 // counts; each face is summed by one thread in CSR order, so the result does not depend on
 // the count.
-void average_faces(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
-                   std::vector<glm::vec4>& face_values, int threads = 0);
+SIMFFD_API void average_faces(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
+                              std::vector<glm::vec4>& face_values, int threads = 0);
 
 }  // namespace simffd

@@ -10,14 +10,15 @@
 #include <glm/glm.hpp>
 
 #include <simffd/lattice.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
 // Forward: rest points → world, by the tetrahedral interpolation of the deformed lattice
 // and then object_to_world (points outside the lattice are extrapolated affinely, §2).
-void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deformed,
-                       const glm::mat4& object_to_world, std::span<const glm::vec3> rest_points,
-                       std::span<glm::vec3> world_points, int threads = 0);
+SIMFFD_API void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deformed,
+                                  const glm::mat4& object_to_world, std::span<const glm::vec3> rest_points,
+                                  std::span<glm::vec3> world_points, int threads = 0);
 
 // The tables an InverseMap searches, as read-only views into it (valid while it lives and
 // unchanged by it): built on the CPU once per deformed lattice, evaluated anywhere — the
@@ -58,7 +59,7 @@ struct InverseMapTables {
 // rest position: the affine extrapolation of the best candidate of the ring found first.
 // For points near the lattice that is the nearest tet; far away it is a plausible,
 // continuous-ish guess. A non-finite world point is outside and maps to NaN.
-class InverseMap {
+class SIMFFD_API InverseMap {
 public:
     // `deformed`: lattice.vertex_count() positions in lattice (object) space.
     InverseMap(const Lattice& lattice, std::span<const glm::vec3> deformed,

@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 
 #include <simffd/mesh.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
@@ -26,7 +27,7 @@ struct Frame {
     glm::vec3 z{0.0f, 0.0f, 1.0f};
 };
 
-struct Lattice {
+struct SIMFFD_API Lattice {
     Frame frame;
     glm::vec3 extent{1.0f};   // s_x, s_y, s_z (> 0)
     glm::ivec3 cells{1};      // n_x, n_y, n_z (>= 1)
@@ -57,11 +58,11 @@ struct Lattice {
 
 // Throws simffd::Error unless the frame's origin is finite and its axes orthonormal and
 // right-handed (to 1e-4).
-void validate_frame(const Frame& frame);
+SIMFFD_API void validate_frame(const Frame& frame);
 
 // Throws simffd::Error unless the frame is valid (validate_frame), extents are
 // positive and finite, and the resolution is within 1..kMaxCellsPerAxis and kMaxCells.
-void validate_lattice(const Lattice& lattice);
+SIMFFD_API void validate_lattice(const Lattice& lattice);
 
 // The mesh's bounding box in `frame`, grown on every side by padding × its largest extent.
 Lattice fit_lattice(const MeshView& mesh, const Frame& frame, glm::ivec3 cells,
@@ -69,10 +70,10 @@ Lattice fit_lattice(const MeshView& mesh, const Frame& frame, glm::ivec3 cells,
 
 // Match model: e_z along the longest axis-aligned extent, e_x/e_y the other two in cyclic
 // order (a match along world x gets e_y = world z, "up"); resolution (1,1,cells).
-Lattice fit_match_lattice(const MeshView& mesh, int cells, float padding = 0.01f);
+SIMFFD_API Lattice fit_match_lattice(const MeshView& mesh, int cells, float padding = 0.01f);
 
 // Sheet model: e_z along the shortest extent; resolution (cells_x, cells_y, 1).
-Lattice fit_sheet_lattice(const MeshView& mesh, int cells_x, int cells_y,
-                          float padding = 0.01f);
+SIMFFD_API Lattice fit_sheet_lattice(const MeshView& mesh, int cells_x, int cells_y,
+                                     float padding = 0.01f);
 
 }  // namespace simffd

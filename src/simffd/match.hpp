@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 
 #include <simffd/lattice.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
@@ -29,26 +30,26 @@ struct MatchParams {
 
 // Throws simffd::Error for a parameter out of range (cells outside 1..kMaxCellsPerAxis,
 // non-finite values, negative thresholds are allowed, negative max_angle is not).
-void validate_match_params(const MatchParams& params);
+SIMFFD_API void validate_match_params(const MatchParams& params);
 
 // Per cell k: (D of the (+x,−x) pair, D of the (+y,−y) pair) from the proxy-face values.
-void match_drive(const Lattice& lattice, std::span<const glm::vec4> face_values,
-                 const MatchParams& params, std::vector<glm::vec2>& drive);
+SIMFFD_API void match_drive(const Lattice& lattice, std::span<const glm::vec4> face_values,
+                            const MatchParams& params, std::vector<glm::vec2>& drive);
 
 // Rotation vector of cell k in world axes from its accumulated bend θ = (θx, θy):
 // ω = −θy·e_x + θx·e_y, so the part beyond the cell turns toward the hotter face.
-glm::vec3 match_rotation_vector(const Lattice& lattice, glm::vec2 bend);
+SIMFFD_API glm::vec3 match_rotation_vector(const Lattice& lattice, glm::vec2 bend);
 
 // The rest pivot of cell k's rotation: the centre of its cross-section, on the lattice axis.
-glm::vec3 match_pivot(const Lattice& lattice, int k);
+SIMFFD_API glm::vec3 match_pivot(const Lattice& lattice, int k);
 
 // The bent lattice: slices built outward from the anchor slice by the chain of per-cell
 // rotations about the rest cell centres (DESIGN §4). Each slice moves rigidly.
-void match_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,
-                   std::vector<glm::vec3>& deformed);
+SIMFFD_API void match_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,
+                              std::vector<glm::vec3>& deformed);
 
 // The anchor slice index, and a per-lattice-vertex pin mask (1 on the anchor slice).
-int anchor_slice(const Lattice& lattice, Anchor anchor);
-std::vector<std::uint8_t> match_pinned(const Lattice& lattice, Anchor anchor);
+SIMFFD_API int anchor_slice(const Lattice& lattice, Anchor anchor);
+SIMFFD_API std::vector<std::uint8_t> match_pinned(const Lattice& lattice, Anchor anchor);
 
 }  // namespace simffd

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <glm/glm.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
@@ -40,10 +41,10 @@ inline constexpr float kMaxCoordinate = 1e15f;
 // multiple of 3, every index < vertex_count, positions finite and within ±kMaxCoordinate,
 // normals finite, at least one
 // triangle with non-zero area. The message names the first offending index.
-void validate_mesh(const MeshView& mesh);
+SIMFFD_API void validate_mesh(const MeshView& mesh);
 
 // A mesh simffd owns (procedural meshes, loaded files, test data).
-struct Mesh {
+struct SIMFFD_API Mesh {
     std::vector<glm::vec3> positions;
     std::vector<glm::vec3> normals;  // empty or one per position
     std::vector<std::uint32_t> indices;
@@ -52,15 +53,15 @@ struct Mesh {
 };
 
 // Area-weighted smooth vertex normals; replaces mesh.normals.
-void compute_vertex_normals(Mesh& mesh);
+SIMFFD_API void compute_vertex_normals(Mesh& mesh);
 
 // A matchstick lying along +x (head at +x, world up +z): a 5 × 0.22 × 0.22 box (units: cm)
 // whose last 12% swells into a rounded head, a closed solid with about `target_vertices`
 // vertices (at least ~100).
-Mesh make_matchstick(std::size_t target_vertices);
+SIMFFD_API Mesh make_matchstick(std::size_t target_vertices);
 
 // A sheet of paper in the xy plane: 8 × 6 × 0.02 (cm), a closed thin box with about
 // `target_vertices` vertices (at least ~16).
-Mesh make_sheet(std::size_t target_vertices);
+SIMFFD_API Mesh make_sheet(std::size_t target_vertices);
 
 }  // namespace simffd

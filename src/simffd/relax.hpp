@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 
 #include <simffd/binding.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
@@ -18,20 +19,20 @@ struct RelaxParams {
     int iterations = 16;    // K, 1..4096
 };
 
-void validate_relax_params(const RelaxParams& params);
+SIMFFD_API void validate_relax_params(const RelaxParams& params);
 
 // One Jacobi iteration: `out` = `in` moved by ω × the mean correction over each vertex's
 // active springs (half each end; all of it when the other end is pinned). Pinned vertices
 // (pinned[v] != 0; `pinned` may be empty) never move.
-void relax_iteration(const Springs& springs, std::span<const std::uint8_t> pinned,
-                     std::span<const glm::vec3> in, std::span<glm::vec3> out,
-                     const RelaxParams& params, int threads = 0);
+SIMFFD_API void relax_iteration(const Springs& springs, std::span<const std::uint8_t> pinned,
+                                std::span<const glm::vec3> in, std::span<glm::vec3> out,
+                                const RelaxParams& params, int threads = 0);
 
 // K iterations, ping-pong; `positions` is replaced by the result.
-void relax(const Springs& springs, std::span<const std::uint8_t> pinned,
-           std::vector<glm::vec3>& positions, const RelaxParams& params, int threads = 0);
+SIMFFD_API void relax(const Springs& springs, std::span<const std::uint8_t> pinned,
+                      std::vector<glm::vec3>& positions, const RelaxParams& params, int threads = 0);
 
 // max over springs of L / L0.
-float max_stretch(const Springs& springs, std::span<const glm::vec3> positions);
+SIMFFD_API float max_stretch(const Springs& springs, std::span<const glm::vec3> positions);
 
 }  // namespace simffd

@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 
 #include <simffd/lattice.hpp>
+#include <simffd/export.hpp>
 
 namespace simffd {
 
@@ -32,15 +33,15 @@ struct SheetParams {
     std::uint32_t seed = 0;               // for FoldAxisPolicy::random
 };
 
-void validate_sheet_params(const SheetParams& params);
+SIMFFD_API void validate_sheet_params(const SheetParams& params);
 
 // Per cell i: (D_i, 0) from its top and bottom faces.
-void sheet_drive(const Lattice& lattice, std::span<const glm::vec4> face_values,
-                 const SheetParams& params, std::vector<glm::vec2>& drive);
+SIMFFD_API void sheet_drive(const Lattice& lattice, std::span<const glm::vec4> face_values,
+                            const SheetParams& params, std::vector<glm::vec2>& drive);
 
 // r'_j = r_j + Σ_i A_i·|a|·w(b̃)·(λ·n − μ·b̃·v_i) over all cells i, from the rest lattice
 // (never incremental). `fold` holds A_i in .x per cell.
-void sheet_lattice(const Lattice& lattice, std::span<const glm::vec2> fold,
-                   const SheetParams& params, std::vector<glm::vec3>& deformed, int threads = 0);
+SIMFFD_API void sheet_lattice(const Lattice& lattice, std::span<const glm::vec2> fold,
+                              const SheetParams& params, std::vector<glm::vec3>& deformed, int threads = 0);
 
 }  // namespace simffd

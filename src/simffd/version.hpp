@@ -1,6 +1,8 @@
 #pragma once
 
+#include <simffd/export.hpp>
+
 namespace simffd {
 // "MAJOR.MINOR.PATCH" of the library.
-const char* version_string();
+SIMFFD_API const char* version_string();
 }  // namespace simffd

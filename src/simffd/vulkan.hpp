@@ -20,11 +20,12 @@
 
 #include <simffd/deformer.hpp>
 #include <simffd/error.hpp>
+#include <simffd/vulkan_export.hpp>
 
 namespace simffd::vk {
 
 // A failed Vulkan call: the message says what was being done and names the VkResult.
-class VulkanError : public simffd::Error {
+class SIMFFD_VULKAN_API VulkanError : public simffd::Error {
 public:
     VulkanError(const std::string& what_was_done, VkResult result);
     VkResult result() const { return result_; }
@@ -35,13 +36,13 @@ private:
 
 // No usable Vulkan device (no driver, none with Vulkan 1.1 and a compute queue, or none
 // matching the requested filter). Tests skip on it locally and fail on it in CI.
-class NoDeviceError : public simffd::Error {
+class SIMFFD_VULKAN_API NoDeviceError : public simffd::Error {
 public:
     using simffd::Error::Error;
 };
 
 // The name of a VkResult ("VK_ERROR_DEVICE_LOST"), for messages.
-const char* result_name(VkResult result);
+SIMFFD_VULKAN_API const char* result_name(VkResult result);
 
 struct ContextOptions {
     bool validation = false;                  // VK_LAYER_KHRONOS_validation + debug messenger
@@ -74,7 +75,7 @@ struct ExternalDevice {
     std::uint32_t queue_family_index = 0;
 };
 
-class Context {
+class SIMFFD_VULKAN_API Context {
 public:
     // Creates instance, device and one queue of a family with graphics and compute (so a
     // renderer can share it), else compute only. Throws NoDeviceError when there is no
@@ -105,7 +106,7 @@ public:
     // Records with `record` into a one-time command buffer, submits and waits.
     void submit_and_wait(const std::function<void(VkCommandBuffer)>& record);
 
-    struct Impl;
+    struct SIMFFD_VULKAN_NO_EXPORT Impl;  // not exported, though nested in an exported class
 
 private:
     explicit Context(std::unique_ptr<Impl> impl);
@@ -163,7 +164,7 @@ struct VulkanDeformerOptions {
 // that each fit one storage-buffer binding, so mesh size is bounded by device memory and
 // maxBufferSize only. The field arrays are bound whole: count·4 bytes must fit one binding
 // (32M vertices or triangles at 128 MiB), as must the lattice tables (always small).
-class VulkanDeformer final : public simffd::Deformer {
+class SIMFFD_VULKAN_API VulkanDeformer final : public simffd::Deformer {
 public:
     // Builds the binding (simffd::make_binding), uploads mesh and tables once and creates
     // every pipeline. The output goes to an internal buffer until set_output() is called.
@@ -238,7 +239,7 @@ public:
     std::size_t vertex_chunk_count() const;
     std::size_t bin_chunk_count() const;
 
-    struct Impl;
+    struct SIMFFD_VULKAN_NO_EXPORT Impl;
 
 private:
     std::unique_ptr<Impl> impl_;

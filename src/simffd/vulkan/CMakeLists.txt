@@ -11,6 +11,12 @@ add_library(simffd::vulkan ALIAS simffd_vulkan)
 set_target_properties(simffd_vulkan PROPERTIES EXPORT_NAME vulkan OUTPUT_NAME simffd_vulkan
                       POSITION_INDEPENDENT_CODE ON)
 target_compile_features(simffd_vulkan PUBLIC cxx_std_20)
+# Only the public API (SIMFFD_VULKAN_API in <simffd/vulkan_export.hpp>) is exported.
+set_target_properties(simffd_vulkan PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+                      VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+include(GenerateExportHeader)
+generate_export_header(simffd_vulkan BASE_NAME simffd_vulkan EXPORT_MACRO_NAME SIMFFD_VULKAN_API
+    EXPORT_FILE_NAME ${PROJECT_BINARY_DIR}/include/simffd/vulkan_export.hpp)
 target_link_libraries(simffd_vulkan PUBLIC simffd_core Vulkan::Vulkan)
 target_include_directories(simffd_vulkan PRIVATE ${PROJECT_SOURCE_DIR}/shaders)
 # `VkFooCreateInfo info{VK_STRUCTURE_TYPE_...}` zero-fills the rest on purpose.
