@@ -9,13 +9,13 @@
 #include <glm/glm.hpp>
 
 #include <simffd/binding.hpp>
+#include <simffd/export.hpp>
 #include <simffd/fields.hpp>
 #include <simffd/lattice.hpp>
 #include <simffd/match.hpp>
 #include <simffd/mesh.hpp>
 #include <simffd/relax.hpp>
 #include <simffd/sheet.hpp>
-#include <simffd/export.hpp>
 
 namespace simffd {
 

@@ -4,6 +4,7 @@
 
 #include <stdexcept>
 #include <string>
+
 #include <simffd/export.hpp>
 
 namespace simffd {

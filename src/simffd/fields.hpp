@@ -8,8 +8,8 @@
 #include <glm/glm.hpp>
 
 #include <simffd/binding.hpp>
-#include <simffd/mesh.hpp>
 #include <simffd/export.hpp>
+#include <simffd/mesh.hpp>
 
 namespace simffd {
 

@@ -9,8 +9,8 @@
 
 #include <glm/glm.hpp>
 
-#include <simffd/lattice.hpp>
 #include <simffd/export.hpp>
+#include <simffd/lattice.hpp>
 
 namespace simffd {
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <glm/glm.hpp>
+
 #include <simffd/export.hpp>
 
 namespace simffd {

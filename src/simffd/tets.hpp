@@ -10,9 +10,9 @@
 
 #include <glm/glm.hpp>
 
+#include <simffd/export.hpp>
 #include <simffd/lattice.hpp>
 #include <simffd/mesh.hpp>
-#include <simffd/export.hpp>
 
 namespace simffd {
 
