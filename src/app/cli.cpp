@@ -103,7 +103,7 @@ int run_cli(int argc, char** argv) {
     };
     const CLI::Validator finite_positive = number_in(0.0, 3.4e38, "(0, 3.4e38]");
     const CLI::Validator not_empty(
-        [](std::string& text) -> std::string { return text.empty() ? "must not be empty" : ""; }, "TEXT");
+        [](std::string& text) -> std::string { return text.empty() ? "must not be empty" : ""; }, "");
     CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, SCENE.json, or --mesh FILE");
     std::string target, mesh_file, model, backend;
     std::optional<std::string> out;
