@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 
 #include <simffd/binding.hpp>
+#include <simffd/export.hpp>
 #include <simffd/fields.hpp>
 #include <simffd/lattice.hpp>
 #include <simffd/match.hpp>
@@ -37,7 +38,7 @@ struct DeformerSettings {
 };
 
 // Throws simffd::Error for any parameter out of its documented range.
-void validate_settings(const DeformerSettings& settings);
+SIMFFD_API void validate_settings(const DeformerSettings& settings);
 
 // What is built once per mesh: the fitted lattice and the tables every step gathers over.
 //
@@ -53,7 +54,7 @@ struct Binding {
     VertexCorners corners;             // vertex → triangle corners (smooth normals only)
 };
 // Validates mesh and settings, fits the lattice, bins triangles, builds springs.
-Binding make_binding(const MeshView& mesh, const DeformerSettings& settings);
+SIMFFD_API Binding make_binding(const MeshView& mesh, const DeformerSettings& settings);
 
 // Every stage's output of the latest step (DESIGN §7), in the same layout for both backends.
 //
@@ -81,7 +82,7 @@ struct StepStats {
 // read_stages() must not overlap any other call on the same object (const members may run
 // concurrently with each other). Distinct deformers share no mutable state (for the Vulkan
 // backend, see its Context's rule in <simffd/vulkan.hpp>).
-class Deformer {
+class SIMFFD_API Deformer {
 public:
     virtual ~Deformer() = default;
     // Runs every stage once with these fields; dt > 0 and finite (seconds).
@@ -99,7 +100,7 @@ public:
 // Thread safety: as Deformer. Distinct CpuDeformers may step concurrently on different
 // threads; step() runs settings.threads worker threads of its own and joins them before
 // it returns.
-class CpuDeformer final : public Deformer {
+class SIMFFD_API CpuDeformer final : public Deformer {
 public:
     // Copies the mesh (the view need not outlive the deformer).
     CpuDeformer(const MeshView& mesh, const DeformerSettings& settings);

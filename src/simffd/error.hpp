@@ -5,10 +5,12 @@
 #include <stdexcept>
 #include <string>
 
+#include <simffd/export.hpp>
+
 namespace simffd {
 
 // Thread safety: as std::runtime_error (immutable once thrown).
-class Error : public std::runtime_error {
+class SIMFFD_API Error : public std::runtime_error {
 public:
     using std::runtime_error::runtime_error;
 };

@@ -9,6 +9,7 @@
 
 #include <glm/glm.hpp>
 
+#include <simffd/export.hpp>
 #include <simffd/lattice.hpp>
 
 namespace simffd {
@@ -16,9 +17,9 @@ namespace simffd {
 // Forward: rest points → world, by the tetrahedral interpolation of the deformed lattice
 // and then object_to_world (points outside the lattice are extrapolated affinely, §2).
 // Reentrant: concurrent calls on distinct outputs are safe.
-void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deformed,
-                       const glm::mat4& object_to_world, std::span<const glm::vec3> rest_points,
-                       std::span<glm::vec3> world_points, int threads = 0);
+SIMFFD_API void map_rest_to_world(const Lattice& lattice, std::span<const glm::vec3> deformed,
+                                  const glm::mat4& object_to_world, std::span<const glm::vec3> rest_points,
+                                  std::span<glm::vec3> world_points, int threads = 0);
 
 // The tables an InverseMap searches, as read-only views into it (valid while it lives and
 // unchanged by it): built on the CPU once per deformed lattice, evaluated anywhere — the
@@ -77,7 +78,7 @@ struct InverseMapTables {
 //
 // Thread safety: an InverseMap is immutable after construction; map(), map_batch() and
 // tables() may be called from any number of threads at once.
-class InverseMap {
+class SIMFFD_API InverseMap {
 public:
     // Far points are pulled back to this many half-extents of the grid box (see above).
     static constexpr float kFarReach = 1e4f;

@@ -8,6 +8,8 @@
 
 #include <glm/glm.hpp>
 
+#include <simffd/export.hpp>
+
 namespace simffd {
 
 // A read-only view of a triangle mesh. Strides are in bytes, at least 3 floats and a
@@ -44,13 +46,13 @@ inline constexpr float kMaxCoordinate = 1e15f;
 // multiple of 3, every index < vertex_count, positions finite and within ±kMaxCoordinate,
 // normals finite, at least one
 // triangle with non-zero area. The message names the first offending index.
-void validate_mesh(const MeshView& mesh);
+SIMFFD_API void validate_mesh(const MeshView& mesh);
 
 // A mesh simffd owns (procedural meshes, loaded files, test data).
 //
 // Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
 // not overlap any other access.
-struct Mesh {
+struct SIMFFD_API Mesh {
     std::vector<glm::vec3> positions;
     std::vector<glm::vec3> normals;  // empty or one per position
     std::vector<std::uint32_t> indices;
@@ -59,7 +61,7 @@ struct Mesh {
 };
 
 // Area-weighted smooth vertex normals; replaces mesh.normals.
-void compute_vertex_normals(Mesh& mesh);
+SIMFFD_API void compute_vertex_normals(Mesh& mesh);
 
 // Largest `target_vertices` the procedural meshes accept (2^24, about 0.4 GB of mesh).
 inline constexpr std::size_t kMaxProceduralVertices = std::size_t(1) << 24;
@@ -67,11 +69,14 @@ inline constexpr std::size_t kMaxProceduralVertices = std::size_t(1) << 24;
 // A matchstick lying along +x (head at +x, world up +z): a 5 × 0.22 × 0.22 box (units: cm)
 // whose last 12% swells into a rounded head, a closed solid with about `target_vertices`
 // vertices (at least ~100). Throws simffd::Error for target_vertices > kMaxProceduralVertices.
-Mesh make_matchstick(std::size_t target_vertices);
-
 // A sheet of paper in the xy plane: 8 × 6 × 0.02 (cm), a closed thin box with about
 // `target_vertices` vertices (at least ~16). Throws simffd::Error for target_vertices >
 // kMaxProceduralVertices.
-Mesh make_sheet(std::size_t target_vertices);
+// vertices (at least ~100).
+SIMFFD_API Mesh make_matchstick(std::size_t target_vertices);
+
+// A sheet of paper in the xy plane: 8 × 6 × 0.02 (cm), a closed thin box with about
+// `target_vertices` vertices (at least ~16).
+SIMFFD_API Mesh make_sheet(std::size_t target_vertices);
 
 }  // namespace simffd

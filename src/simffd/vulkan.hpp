@@ -21,13 +21,14 @@
 
 #include <simffd/deformer.hpp>
 #include <simffd/error.hpp>
+#include <simffd/vulkan_export.hpp>
 
 namespace simffd::vk {
 
 // A failed Vulkan call: the message says what was being done and names the VkResult.
 //
 // Thread safety: as std::runtime_error (immutable once thrown).
-class VulkanError : public simffd::Error {
+class SIMFFD_VULKAN_API VulkanError : public simffd::Error {
 public:
     VulkanError(const std::string& what_was_done, VkResult result);
     VkResult result() const { return result_; }
@@ -40,13 +41,13 @@ private:
 // matching the requested filter). Tests skip on it locally and fail on it in CI.
 //
 // Thread safety: as std::runtime_error (immutable once thrown).
-class NoDeviceError : public simffd::Error {
+class SIMFFD_VULKAN_API NoDeviceError : public simffd::Error {
 public:
     using simffd::Error::Error;
 };
 
 // The name of a VkResult ("VK_ERROR_DEVICE_LOST"), for messages.
-const char* result_name(VkResult result);
+SIMFFD_VULKAN_API const char* result_name(VkResult result);
 
 // Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
 // not overlap any other access.
@@ -91,7 +92,7 @@ struct ExternalDevice {
 // one thread at a time (all of them share its queue, command pool and fence): calls on
 // them must not overlap. Different Contexts are independent. The const accessors of a
 // Context may run concurrently with each other.
-class Context {
+class SIMFFD_VULKAN_API Context {
 public:
     // Creates instance, device and one queue of a family with graphics and compute (so a
     // renderer can share it), else compute only. Throws NoDeviceError when there is no
@@ -122,7 +123,7 @@ public:
     // Records with `record` into a one-time command buffer, submits and waits.
     void submit_and_wait(const std::function<void(VkCommandBuffer)>& record);
 
-    struct Impl;
+    struct SIMFFD_VULKAN_NO_EXPORT Impl;  // not exported, though nested in an exported class
 
 private:
     explicit Context(std::unique_ptr<Impl> impl);
@@ -196,7 +197,7 @@ struct VulkanDeformerOptions {
 // Thread safety: as Deformer, and as its Context: no call on it may overlap a call on
 // any other object of the same Context (including map_rest_to_world/map_world_to_rest and
 // record()). Deformers on different Contexts may be used concurrently.
-class VulkanDeformer final : public simffd::Deformer {
+class SIMFFD_VULKAN_API VulkanDeformer final : public simffd::Deformer {
 public:
     // Builds the binding (simffd::make_binding), uploads mesh and tables once and creates
     // every pipeline. The output goes to an internal buffer until set_output() is called.
@@ -271,7 +272,7 @@ public:
     std::size_t vertex_chunk_count() const;
     std::size_t bin_chunk_count() const;
 
-    struct Impl;
+    struct SIMFFD_VULKAN_NO_EXPORT Impl;
 
 private:
     std::unique_ptr<Impl> impl_;
