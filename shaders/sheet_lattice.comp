@@ -1,8 +1,10 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Sheet lattice deformation accumulation (DESIGN §5): one invocation per lattice vertex
-// gathers every cell's fold displacement in ascending cell order, from the rest lattice
-// and the accumulated folds (never incremental), like the CPU sheet_lattice.
+// Sheet lattice deformation accumulation (DESIGN §5, issue 13.1): one invocation per lattice
+// vertex gathers the fold displacement of the cells within reach in ascending cell order,
+// from the rest lattice and the accumulated folds (never incremental), like the CPU
+// sheet_lattice. sheet_policy.w & 15 is the fold mode (SIMFFD_FOLD_*), sheet_shape.w the
+// hinge reach along the axis.
 #include "simffd_kernel.glsl"
 
 layout(push_constant) uniform PushBlock { LatticePush pc; };
@@ -12,12 +14,48 @@ layout(std430, binding = SIMFFD_LATTICE_REST) readonly buffer Rest { vec4 rest[]
 layout(std430, binding = SIMFFD_LATTICE_PIVOTS) readonly buffer Centers { vec4 cell_centers[]; };
 layout(std430, binding = SIMFFD_LATTICE_DEFORMED) writeonly buffer Deformed { vec4 deformed[]; };
 
+// Hinge folds and folds about any axis (issue 13.1), as the CPU sheet_lattice_general: the
+// cells within simffd_sheet_reach, ascending (j outer, i inner), summed in lattice coordinates.
+vec3 general_fold(vec3 r, ivec3 n, vec3 h) {
+    int shape = int(params.sheet_policy.x);
+    int policy = int(params.sheet_policy.y);
+    int mode = int(params.sheet_policy.w & 15u);
+    vec2 inv_h = vec2(1.0 / h.x, 1.0 / h.y);
+    float reach = simffd_sheet_reach(params.sheet_shape.z, params.sheet_shape.w, shape, mode,
+                                     h.x, h.y);
+    vec3 g = r - params.lattice_origin.xyz;
+    ivec2 ri = simffd_cell_range(dot(g, params.lattice_x.xyz) / h.x, reach / h.x, n.x);
+    ivec2 rj = simffd_cell_range(dot(g, params.lattice_y.xyz) / h.y, reach / h.y, n.y);
+    vec3 sum = vec3(0.0);
+    for (int j = rj.x; j <= rj.y; ++j)
+        for (int i = ri.x; i <= ri.y; ++i) {
+            int cell = i + n.x * j;
+            float fold = state[cell].x;
+            if (fold == 0.0) continue;
+            vec3 d = r - cell_centers[cell].xyz;
+            vec3 q = vec3(dot(d, params.lattice_x.xyz), dot(d, params.lattice_y.xyz),
+                          dot(d, params.lattice_z.xyz));
+            sum += simffd_sheet_fold_term(q, simffd_fold_direction(i, j, policy, params.sheet_policy.z),
+                                          inv_h, fold, params.sheet_shape.x, params.sheet_shape.y,
+                                          params.sheet_shape.z, params.sheet_shape.w, params.relax.z,
+                                          shape, mode);
+        }
+    return r + (sum.x * params.lattice_x.xyz + sum.y * params.lattice_y.xyz +
+                sum.z * params.lattice_z.xyz);
+}
+
 void main() {
     uint v = simffd_invocation_index();
     if (v >= pc.vertex_count) return;
     ivec3 n = params.lattice_cells.xyz;
     vec3 h = params.lattice_cell_size.xyz;
     vec3 r = rest[v].xyz;
+    if (int(params.sheet_policy.w & 15u) != SIMFFD_FOLD_LITERAL ||
+        int(params.sheet_policy.y) == SIMFFD_AXIS_ANGLE) {
+        deformed[v] = vec4(general_fold(r, n, h), 0.0);
+        return;
+    }
+    // Literal eq. 4–6 with an axis-aligned policy (DESIGN §5), unchanged:
     // Only cells within the window's reach across their fold axis can contribute: axis-x
     // cells of rows near the vertex, axis-y cells of columns near it. The range is a
     // superset (one extra cell each side covers rounding); the window itself still decides,

@@ -25,6 +25,13 @@ const int SIMFFD_AXIS_ALTERNATE = 0;
 const int SIMFFD_AXIS_X = 1;
 const int SIMFFD_AXIS_Y = 2;
 const int SIMFFD_AXIS_RANDOM = 3;
+const int SIMFFD_AXIS_ANGLE = 4;  // any angle in [0, π), a hash of (i, j, seed)
+
+// How a sheet cell's fold moves the lattice (issue 13.1), and the sheet's model (13.2).
+const int SIMFFD_FOLD_LITERAL = 0;   // eq. 4–6 as printed: A·|a|·w(b̃)·(λ·n − μ·b̃·v)
+const int SIMFFD_FOLD_HINGE = 1;     // a local rotation about the fold axis
+const int SIMFFD_SHEET_FOLD = 0;     // the fold superposition (paper §5)
+const int SIMFFD_SHEET_SPRINGS = 1;  // a spring system simulated toward equilibrium (§3)
 
 // A point's tetrahedron inside one lattice cell: `corners` are cube-corner numbers
 // c = a + 2b + 4c of the cell, `weights` the barycentric coordinates for them.
@@ -225,6 +232,110 @@ SIMFFD_FN vec3 simffd_fold_displacement(vec3 d, vec3 u, vec3 v, vec3 n, float h_
                                         float lift, float pull, float falloff, int shape) {
     float b = simffd_fold_across(d, v, h_v);
     return simffd_fold_term(d, u, v, n, b, simffd_window(b, falloff, shape), fold, lift, pull);
+}
+
+// Fold-axis direction of sheet cell (i, j) as (cos φ, sin φ) in the lattice's (e_x, e_y):
+// the two lattice axes for the axis-aligned policies, any angle for SIMFFD_AXIS_ANGLE
+// (φ = 24 hashed bits · π/2^24, exact in float).
+SIMFFD_FN vec2 simffd_fold_direction(int i, int j, int policy, uint seed) {
+    if (policy == SIMFFD_AXIS_ANGLE) {
+        float phi = float(simffd_hash3(uint(i), uint(j), seed ^ 0x9e3779b9u) >> 8u) *
+                    (SIMFFD_PI / 16777216.0f);
+        return vec2(cos(phi), sin(phi));
+    }
+    return simffd_fold_axis(i, j, policy, seed) == 1 ? vec2(0.0f, 1.0f) : vec2(1.0f, 0.0f);
+}
+
+// Cells [lo, hi] of one lattice axis whose centres (index + 0.5) can lie within `reach`
+// cells of grid coordinate `g`, one extra cell each side for rounding, clamped to 0..n−1.
+SIMFFD_FN ivec2 simffd_cell_range(float g, float reach, int n) {
+    float lo = clamp(floor(g - 0.5f - reach) - 1.0f, 0.0f, float(n - 1));
+    float hi = clamp(ceil(g - 0.5f + reach) + 1.0f, 0.0f, float(n - 1));
+    return ivec2(int(lo), int(hi));
+}
+
+// In-plane distance (a length) beyond which a sheet cell's fold term is exactly zero, for
+// the cell ranges each vertex visits: |ã| < k·f_u and |b̃| < k·f (k = 2 for the Gaussian
+// window), and a cell of the metric is at most max(h_x, h_y) long in any direction. Literal
+// folds do not fade along the axis: 1e30 (every cell).
+SIMFFD_FN float simffd_sheet_reach(float falloff, float reach, int shape, int mode, float h_x,
+                                   float h_y) {
+    if (mode != SIMFFD_FOLD_HINGE) return 1.0e30f;
+    float k = shape == SIMFFD_WINDOW_GAUSSIAN ? 2.0f : 1.0f;
+    return k * sqrt(falloff * falloff + reach * reach) * max(h_x, h_y) * 1.0001f;
+}
+
+// One sheet cell's fold at a lattice vertex, any axis direction, in lattice coordinates
+// (issue 13.1). `q` = ((r−c)·e_x, (r−c)·e_y, (r−c)·e_z), `dir` the axis direction,
+// `inv_h` = (1/h_x, 1/h_y); a and b (along, across the axis) are measured in cells of the
+// lattice's metric along that direction (a/h_x, b/h_y for the axis-aligned e_x axis).
+// Hinge: the paper's "rotation about the axis", local both ways: the (b, z) offset turns
+// about the axis by ψ = λ·A·w(ã; f_u)·w(b̃; f)·clamp(2b̃, −1, 1), so both sides of the axis
+// rise toward the hotter face (A > 0: top) and the rotation fades along the axis (f_u,
+// `reach`) and across it (f). A rotation moves a point by O(ψ) only out of the plane (and
+// by z·ψ across the axis, the bending of a layer at height z), so in-plane lengths change by
+// O(ψ²): the hinge preserves length to first order. μ (pull) is not used. The hinge alone
+// only lifts (both sides rise toward the hotter face); `sink` (in cells) lowers the fold's
+// window by sink·h_v·λ·A·w(ã)·w(b̃) along n, so that the fold is a local dimple rather than a
+// lift of the burning region as a whole: 0.53 makes its mean lift over the default cosine
+// window (f = π/2) zero. A normal offset changes lengths by second order only.
+// Literal: eq. 4–6 for an axis at any angle (`reach` unused: no falloff along the axis).
+SIMFFD_FN vec3 simffd_sheet_fold_term(vec3 q, vec2 dir, vec2 inv_h, float fold, float lift,
+                                      float pull, float falloff, float reach, float sink,
+                                      int shape, int mode) {
+    vec2 perp = vec2(-dir.y, dir.x);
+    float a = q.x * dir.x + q.y * dir.y;
+    float b = q.x * perp.x + q.y * perp.y;
+    float k_v = length(perp * inv_h);  // 1 / h_v
+    float bt = b * k_v;
+    float wb = simffd_window(bt, falloff, shape);
+    if (wb == 0.0f) return vec3(0.0f);
+    if (mode != SIMFFD_FOLD_HINGE) {
+        float s = fold * abs(a) * wb;
+        return vec3(perp * (-s * pull * bt), s * lift);
+    }
+    float wa = simffd_window(a * length(dir * inv_h), reach, shape);
+    if (wa == 0.0f) return vec3(0.0f);
+    float amount = lift * fold * wa * wb;
+    float psi = amount * clamp(2.0f * bt, -1.0f, 1.0f);
+    float sn = sin(psi);
+    float half_sn = sin(0.5f * psi);
+    float cm1 = -2.0f * half_sn * half_sn;  // cos ψ − 1 without cancellation
+    return vec3(perp * (b * cm1 - q.z * sn), b * sn + q.z * cm1 - sink * amount / k_v);
+}
+
+// The spring model (issue 13.2): the rest length of a spring whose rest offset has in-plane
+// part `in_plane2` (squared) and normal part `normal` when its in-plane fibres have
+// contracted by the fraction `s` (0 ≤ s < 1).
+SIMFFD_FN float simffd_contracted_length(float in_plane2, float normal, float s) {
+    float k = 1.0f - s;
+    return sqrt(k * k * in_plane2 + normal * normal);
+}
+
+// The same for the spring from rest position r_v to r_u, `n` the sheet normal e_z, `s` the
+// spring's contraction (the mean of its two ends').
+SIMFFD_FN float simffd_spring_target(vec3 r_v, vec3 r_u, vec3 n, float s) {
+    vec3 q = r_u - r_v;
+    float nz = dot(q, n);
+    return simffd_contracted_length(max(dot(q, q) - nz * nz, 0.0f), nz, s);
+}
+
+// A vertex's in-plane fibre contraction from the summed positive fold (the hotter face's
+// share: +A on the top layer, −A on the bottom) over its `count` incident cells, κ per unit
+// fold, clamped to [0, max_s].
+SIMFFD_FN float simffd_vertex_contraction(float positive_fold_sum, float count, float kappa,
+                                          float max_s) {
+    return count > 0.0f ? clamp(kappa * (positive_fold_sum / count), 0.0f, max_s) : 0.0f;
+}
+
+// One Jacobi step of the spring system toward its (contracted) rest lengths: the move of x_v
+// that brings its spring to x_u to `target`, half each end, as (move, 1); (0, 0) for a
+// degenerate spring. Unlike strain limiting every spring acts, stretched or compressed.
+SIMFFD_FN vec4 simffd_spring_target_correction(vec3 x_v, vec3 x_u, float target) {
+    vec3 d = x_u - x_v;
+    float len = length(d);
+    if (!(len > 0.0f)) return vec4(0.0f);
+    return vec4(d * ((len - target) / len * 0.5f), 1.0f);
 }
 
 // Strain limiting (DESIGN §6): the move of vertex x_v that brings its spring to x_u back to

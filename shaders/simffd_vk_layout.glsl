@@ -41,6 +41,14 @@ const int SIMFFD_RELAX_PINNED = 4;          // uint per lattice vertex
 const int SIMFFD_RELAX_IN = 5;              // vec4 per lattice vertex
 const int SIMFFD_RELAX_OUT = 6;             // vec4 per lattice vertex
 
+// spring_model.comp — one Jacobi sweep of the sheet's spring model, in → out (issue 13.2).
+const int SIMFFD_SPRING_OFFSETS = 1;        // uint[lattice vertices + 1], as relax.comp
+const int SIMFFD_SPRING_NEIGHBOURS = 2;     // uint
+const int SIMFFD_SPRING_REST = 3;           // vec4 per lattice vertex: the rest lattice
+const int SIMFFD_SPRING_STATE = 4;          // vec2 per cell: the accumulated folds
+const int SIMFFD_SPRING_IN = 5;             // vec4 per lattice vertex
+const int SIMFFD_SPRING_OUT = 6;            // vec4 per lattice vertex
+
 // stats.comp — worst stretch before/after relaxation and inverted tets.
 const int SIMFFD_STATS_EDGES = 1;           // uvec2 per spring
 const int SIMFFD_STATS_EDGE_REST_LENGTHS = 2;
@@ -96,11 +104,13 @@ struct GpuParams {
     mat4 object_to_world;
     mat4 normal_to_world;     // inverse transpose of object_to_world's upper 3x3
     vec4 drive;               // alpha, beta, temperature threshold, pyrolysis threshold
-    vec4 accumulate;          // x: |state| limit (<= 0: none), y: instantaneous (0/1)
-    vec4 sheet_shape;         // lift λ, pull μ, falloff f (cells), 0
-    uvec4 sheet_policy;       // window shape, fold-axis policy, seed, 0
+    vec4 accumulate;          // x: |state| limit (<= 0: none), y: instantaneous (0/1),
+                              // z, w: sheet spring model contraction κ, max contraction
+    vec4 sheet_shape;         // lift λ, pull μ, falloff f (cells), hinge reach f_u (cells)
+    uvec4 sheet_policy;       // window shape, fold-axis policy, seed,
+                              // fold mode (bits 0–3) | sheet method << 4
     ivec4 match_chain;        // x: anchor slice
-    vec4 relax;               // tau, omega
+    vec4 relax;               // tau, omega, z: the sheet hinge's sink (cells)
 };
 
 const int SIMFFD_MODEL_MATCH = 0;

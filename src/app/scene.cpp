@@ -67,7 +67,18 @@ struct EnumNames<FoldAxisPolicy> {
         {FoldAxisPolicy::alternate, "alternate"},
         {FoldAxisPolicy::x, "x"},
         {FoldAxisPolicy::y, "y"},
-        {FoldAxisPolicy::random, "random"}};
+        {FoldAxisPolicy::random, "random"},
+        {FoldAxisPolicy::angle, "angle"}};
+};
+template <>
+struct EnumNames<FoldMode> {
+    static constexpr std::pair<FoldMode, const char*> v[] = {{FoldMode::literal, "literal"},
+                                                             {FoldMode::hinge, "hinge"}};
+};
+template <>
+struct EnumNames<SheetMethod> {
+    static constexpr std::pair<SheetMethod, const char*> v[] = {{SheetMethod::fold, "fold"},
+                                                                {SheetMethod::springs, "springs"}};
 };
 
 template <class E>
@@ -249,7 +260,14 @@ json scene_to_json(const Scene& s) {
           {"falloff", sh.falloff},
           {"window", enum_name(sh.window)},
           {"axis_policy", enum_name(sh.axis_policy)},
-          {"seed", sh.seed}}},
+          {"seed", sh.seed},
+          {"method", enum_name(sh.method)},
+          {"fold_mode", enum_name(sh.fold_mode)},
+          {"reach", sh.reach},
+          {"sink", sh.sink},
+          {"contraction", sh.contraction},
+          {"max_contraction", sh.max_contraction},
+          {"spring_iterations", sh.spring_iterations}}},
         {"relax", {{"tau", d.relax.tau}, {"omega", d.relax.omega}, {"iterations", d.relax.iterations}}}};
     j["burn"] = {{"ambient_temperature", b.ambient_temperature},
                  {"initial_fuel", b.initial_fuel},
@@ -361,6 +379,13 @@ Scene scene_from_json(const json& j) {
                 x.get_enum("window", p.window);
                 x.get_enum("axis_policy", p.axis_policy);
                 x.get("seed", p.seed);
+                x.get_enum("method", p.method);
+                x.get_enum("fold_mode", p.fold_mode);
+                x.get("reach", p.reach);
+                x.get("sink", p.sink);
+                x.get("contraction", p.contraction);
+                x.get("max_contraction", p.max_contraction);
+                x.get("spring_iterations", p.spring_iterations);
             }
             if (r.has("relax")) {
                 Reader x = r.object("relax");

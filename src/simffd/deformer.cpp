@@ -120,6 +120,9 @@ void CpuDeformer::step(const FieldsView& fields, float dt) {
     // 3. Lattice deformation, from the rest lattice and the accumulated state.
     if (is_match)
         match_lattice(lattice, stages_.state, settings_.match.anchor, stages_.lattice_deformed);
+    else if (settings_.sheet.method == SheetMethod::springs)  // warm start: the previous step
+        sheet_springs(lattice, binding_.springs, stages_.state, settings_.sheet,
+                      stages_.lattice_deformed, settings_.threads);
     else
         sheet_lattice(lattice, stages_.state, settings_.sheet, stages_.lattice_deformed,
                       settings_.threads);

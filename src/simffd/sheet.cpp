@@ -29,7 +29,18 @@ void validate_sheet_params(const SheetParams& p) {
     if (p.max_fold < 0.0f) throw Error("sheet: max_fold must be >= 0 (0 = no clamp)");
     if (!(p.falloff > 0.0f && p.falloff <= 1000.0f)) throw Error("sheet: falloff must be within (0, 1000] cells");
     if (int(p.window) < 0 || int(p.window) > 1) throw Error("sheet: unknown window");
-    if (int(p.axis_policy) < 0 || int(p.axis_policy) > 3) throw Error("sheet: unknown fold-axis policy");
+    if (int(p.axis_policy) < 0 || int(p.axis_policy) > 4) throw Error("sheet: unknown fold-axis policy");
+    if (int(p.fold_mode) < 0 || int(p.fold_mode) > 1) throw Error("sheet: unknown fold mode");
+    if (int(p.method) < 0 || int(p.method) > 1) throw Error("sheet: unknown method");
+    if (!(p.reach > 0.0f && p.reach <= 1000.0f)) throw Error("sheet: reach must be within (0, 1000] cells");
+    if (!(p.sink >= -1000.0f && p.sink <= 1000.0f)) throw Error("sheet: sink must be within ±1000 cells");
+    if (!(std::isfinite(p.contraction) && std::abs(p.contraction) <= kMaxGain))
+        throw Error("sheet: contraction must be finite and within ±1e6");
+    if (!(p.max_contraction >= 0.0f && p.max_contraction <= 0.9f))
+        throw Error("sheet: max_contraction must be within [0, 0.9]");
+    if (p.spring_iterations < 2 || p.spring_iterations > 4096 || p.spring_iterations % 2 != 0)
+        throw Error("sheet: spring_iterations must be even and within 2..4096, got " +
+                    std::to_string(p.spring_iterations));
 }
 
 void sheet_drive(const Lattice& l, std::span<const glm::vec4> face_values,
@@ -206,9 +217,52 @@ void fold_block8(const FoldContext& x, const glm::vec3* rest, glm::vec3* out, Wi
 
 }  // namespace
 
+namespace {
+
+// Hinge folds and folds about any axis (issue 13.1): every vertex gathers, in ascending cell
+// order (j outer, i inner; the shader does the same), the cells whose window can reach it
+// (simffd_cell_range; the window itself decides), summing in lattice coordinates.
+void sheet_lattice_general(const Lattice& l, std::span<const glm::vec2> fold, const SheetParams& p,
+                           std::vector<glm::vec3>& deformed, int threads) {
+    const std::vector<glm::vec3> rest = l.rest_vertices();
+    deformed.resize(rest.size());
+    const glm::vec3 h = l.cell_size();
+    const glm::vec2 inv_h(1.0f / h.x, 1.0f / h.y);
+    const int nx = l.cells.x, ny = l.cells.y;
+    const float reach = shared::simffd_sheet_reach(p.falloff, p.reach, int(p.window), int(p.fold_mode),
+                                                   h.x, h.y);
+    detail::parallel_for(rest.size(), threads, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t v = begin; v < end; ++v) {
+            const glm::vec3 r = rest[v];
+            const glm::vec3 g = r - l.frame.origin;
+            const glm::ivec2 ri = shared::simffd_cell_range(glm::dot(g, l.frame.x) / h.x, reach / h.x, nx);
+            const glm::ivec2 rj = shared::simffd_cell_range(glm::dot(g, l.frame.y) / h.y, reach / h.y, ny);
+            glm::vec3 sum(0.0f);
+            for (int j = rj.x; j <= rj.y; ++j)
+                for (int i = ri.x; i <= ri.y; ++i) {
+                    const std::size_t c = l.cell_index(i, j, 0);
+                    const float A = fold[c].x;
+                    if (A == 0.0f) continue;
+                    const glm::vec3 d = r - l.cell_center(i, j, 0);
+                    const glm::vec3 q(glm::dot(d, l.frame.x), glm::dot(d, l.frame.y), glm::dot(d, l.frame.z));
+                    sum += shared::simffd_sheet_fold_term(
+                        q, shared::simffd_fold_direction(i, j, int(p.axis_policy), p.seed), inv_h, A,
+                        p.lift, p.pull, p.falloff, p.reach, p.sink, int(p.window), int(p.fold_mode));
+                }
+            deformed[v] = r + (sum.x * l.frame.x + sum.y * l.frame.y + sum.z * l.frame.z);
+        }
+    });
+}
+
+}  // namespace
+
 void sheet_lattice(const Lattice& l, std::span<const glm::vec2> fold, const SheetParams& p,
                    std::vector<glm::vec3>& deformed, int threads) {
     if (fold.size() != l.cell_count()) throw Error("sheet: one fold value per cell is needed");
+    if (p.fold_mode != FoldMode::literal || p.axis_policy == FoldAxisPolicy::angle) {
+        sheet_lattice_general(l, fold, p, deformed, threads);
+        return;
+    }
     const std::vector<glm::vec3> rest = l.rest_vertices();
     deformed.resize(rest.size());
     const glm::vec3 h = l.cell_size();
@@ -299,6 +353,56 @@ void sheet_lattice(const Lattice& l, std::span<const glm::vec2> fold, const Shee
             deformed[v] = rest[v] + sum;
         }
     });
+}
+
+void sheet_contraction(const Lattice& l, std::span<const glm::vec2> fold, const SheetParams& p,
+                       std::vector<float>& out) {
+    if (fold.size() != l.cell_count()) throw Error("sheet: one fold value per cell is needed");
+    out.assign(l.vertex_count(), 0.0f);
+    for (int k = 0; k <= l.cells.z; ++k)
+        for (int j = 0; j <= l.cells.y; ++j)
+            for (int i = 0; i <= l.cells.x; ++i) {
+                // Incident cells in ascending order (as spring_model.comp).
+                const float sign = k > 0 ? 1.0f : -1.0f;
+                float sum = 0.0f, count = 0.0f;
+                for (int cj = std::max(j - 1, 0); cj <= std::min(j, l.cells.y - 1); ++cj)
+                    for (int ci = std::max(i - 1, 0); ci <= std::min(i, l.cells.x - 1); ++ci) {
+                        sum += std::max(sign * fold[l.cell_index(ci, cj, 0)].x, 0.0f);
+                        count += 1.0f;
+                    }
+                out[l.vertex_index(i, j, k)] =
+                    shared::simffd_vertex_contraction(sum, count, p.contraction, p.max_contraction);
+            }
+}
+
+void sheet_springs(const Lattice& l, const Springs& s, std::span<const glm::vec2> fold,
+                   const SheetParams& p, std::vector<glm::vec3>& x, int threads) {
+    const std::size_t n = l.vertex_count();
+    if (x.size() != n || s.offsets.size() != n + 1)
+        throw Error("sheet: spring positions do not match the lattice");
+    std::vector<float> contraction;
+    sheet_contraction(l, fold, p, contraction);
+    const std::vector<glm::vec3> rest = l.rest_vertices();
+    // Contracted rest length of every adjacency entry (v → u), from the rest offset.
+    std::vector<float> target(s.neighbours.size());
+    for (std::size_t v = 0; v < n; ++v)
+        for (std::uint32_t e = s.offsets[v]; e < s.offsets[v + 1]; ++e) {
+            const std::uint32_t u = s.neighbours[e];
+            target[e] = shared::simffd_spring_target(rest[v], rest[u], l.frame.z,
+                                                     0.5f * (contraction[v] + contraction[u]));
+        }
+    std::vector<glm::vec3> other(n);
+    for (int it = 0; it < p.spring_iterations; ++it) {
+        detail::parallel_for(n, threads, [&](std::size_t begin, std::size_t end) {
+            for (std::size_t v = begin; v < end; ++v) {
+                glm::vec4 sum(0.0f);
+                for (std::uint32_t e = s.offsets[v]; e < s.offsets[v + 1]; ++e)
+                    sum += shared::simffd_spring_target_correction(x[v], x[s.neighbours[e]], target[e]);
+                other[v] = shared::simffd_relaxed_position(x[v], sum, 1.0f);
+            }
+        });
+        x.swap(other);
+    }
 }
 
 }  // namespace simffd

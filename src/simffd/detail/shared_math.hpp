@@ -5,9 +5,11 @@
 #include <glm/glm.hpp>
 
 namespace simffd::shared {
+using glm::ivec2;
 using glm::ivec3;
 using glm::ivec4;
 using glm::mat3;
+using glm::vec2;
 using glm::vec3;
 using glm::vec4;
 using uint = unsigned int;
@@ -21,6 +23,10 @@ using glm::exp;
 using glm::floatBitsToUint;
 using glm::inversesqrt;
 using glm::length;
+using glm::ceil;
+using glm::floor;
+using glm::sqrt;
+using glm::max;
 using glm::min;
 using glm::sin;
 using glm::transpose;

@@ -23,6 +23,7 @@ simffd_embed_spirv(simffd_vulkan
         ${SIMFFD_SHADER_DIR}/drive.comp
         ${SIMFFD_SHADER_DIR}/match_lattice.comp
         ${SIMFFD_SHADER_DIR}/sheet_lattice.comp
+        ${SIMFFD_SHADER_DIR}/spring_model.comp
         ${SIMFFD_SHADER_DIR}/relax.comp
         ${SIMFFD_SHADER_DIR}/stats.comp
         ${SIMFFD_SHADER_DIR}/apply.comp

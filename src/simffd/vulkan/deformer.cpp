@@ -35,6 +35,7 @@
 #include "match_lattice_spv.h"
 #include "relax_spv.h"
 #include "sheet_lattice_spv.h"
+#include "spring_model_spv.h"
 #include "stats_spv.h"
 
 namespace simffd::vk {
@@ -172,13 +173,14 @@ gpu::GpuParams make_params(const Binding& b, const DeformerSettings& s) {
         p.drive = {s.sheet.alpha, s.sheet.beta, s.sheet.temperature_threshold,
                    s.sheet.pyrolysis_threshold};
     p.accumulate = {match ? s.match.max_angle : s.sheet.max_fold,
-                    (match ? s.match.instantaneous : s.sheet.instantaneous) ? 1.0f : 0.0f, 0.0f,
-                    0.0f};
-    p.sheet_shape = {s.sheet.lift, s.sheet.pull, s.sheet.falloff, 0.0f};
+                    (match ? s.match.instantaneous : s.sheet.instantaneous) ? 1.0f : 0.0f,
+                    s.sheet.contraction, s.sheet.max_contraction};
+    p.sheet_shape = {s.sheet.lift, s.sheet.pull, s.sheet.falloff, s.sheet.reach};
     p.sheet_policy = {std::uint32_t(s.sheet.window), std::uint32_t(s.sheet.axis_policy),
-                      s.sheet.seed, 0u};
+                      s.sheet.seed,
+                      std::uint32_t(s.sheet.fold_mode) | (std::uint32_t(s.sheet.method) << 4)};
     p.match_chain = {match ? anchor_slice(l, s.match.anchor) : 0, 0, 0, 0};
-    p.relax = {s.relax.tau, s.relax.omega, 0.0f, 0.0f};
+    p.relax = {s.relax.tau, s.relax.omega, s.sheet.sink, 0.0f};
     return p;
 }
 
@@ -204,6 +206,11 @@ struct VulkanDeformer::Impl {
     // Kernels, created once.
     std::unique_ptr<Kernel> average_kernel, drive_kernel, lattice_kernel, relax_kernel,
         stats_kernel, apply_kernel, forward_kernel, inverse_kernel;
+    std::unique_ptr<Kernel> spring_kernel;  // sheet method springs only
+    std::array<VkDescriptorSet, 2> spring_sets{};  // deformed→r0, r0→deformed
+    bool springs() const {
+        return binding.model == Model::sheet && settings.sheet.method == SheetMethod::springs;
+    }
 
     // Built once: parameters, mesh and binding tables.
     Buffer params, face_offsets, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
@@ -451,6 +458,9 @@ void VulkanDeformer::Impl::create_kernels(std::uint32_t wg) {
                          : make(simffd_spv_sheet_lattice, SIMFFD_LATTICE_DEFORMED,
                                 sizeof(LatticePush), "sheet_lattice");
     relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_OUT, sizeof(RelaxPush), "relax");
+    if (springs())
+        spring_kernel =
+            make(simffd_spv_spring_model, SIMFFD_SPRING_OUT, sizeof(RelaxPush), "spring_model");
     stats_kernel = make(simffd_spv_stats, SIMFFD_STATS_RESULT, sizeof(StatsPush), "stats");
     apply_kernel = make(simffd_spv_apply, SIMFFD_APPLY_OUTPUT, sizeof(ApplyPush), "apply");
     forward_kernel =
@@ -482,7 +492,7 @@ void VulkanDeformer::Impl::upload_all(std::span<const Upload> uploads) {
 
 void VulkanDeformer::Impl::build_static_sets() {
     using namespace gpu;
-    static_pool = create_pool(device, 6, 6);
+    static_pool = create_pool(device, 8, 6);
     const BufferRange p = whole(params);
 
     drive_set = allocate_set(device, static_pool, *drive_kernel);
@@ -503,6 +513,16 @@ void VulkanDeformer::Impl::build_static_sets() {
             whole(pinned),         whole(*ins[s]),           whole(*outs[s])};
         detail::write_set(device, relax_sets[s], p, relax_bindings);
     }
+
+    if (spring_kernel)  // sweeps ping-pong through relaxed[0], which relaxation rewrites later
+        for (int s = 0; s < 2; ++s) {
+            spring_sets[s] = allocate_set(device, static_pool, *spring_kernel);
+            const BufferRange spring_bindings[] = {
+                whole(spring_offsets), whole(spring_neighbours), whole(rest_lattice), whole(state),
+                whole(s == 0 ? lattice_deformed : relaxed[0]),
+                whole(s == 0 ? relaxed[0] : lattice_deformed)};
+            detail::write_set(device, spring_sets[s], p, spring_bindings);
+        }
 
     stats_set = allocate_set(device, static_pool, *stats_kernel);
     const BufferRange stats_bindings[] = {whole(edges),
@@ -783,8 +803,16 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     const gpu::DrivePush drive_push{dt, cells};
     m.drive_kernel->dispatch(cmd, m.drive_set, &drive_push, cells);
     detail::barrier_compute_to_compute(cmd);
-    const gpu::LatticePush lattice_push{lattice_vertices, cells};
-    m.lattice_kernel->dispatch(cmd, m.lattice_set, &lattice_push, lattice_vertices);
+    if (m.spring_kernel) {  // spring model: even sweep count, ends in lattice_deformed
+        const gpu::RelaxPush spring_push{lattice_vertices};
+        for (int it = 0; it < m.settings.sheet.spring_iterations; ++it) {
+            if (it > 0) detail::barrier_compute_to_compute(cmd);
+            m.spring_kernel->dispatch(cmd, m.spring_sets[it % 2], &spring_push, lattice_vertices);
+        }
+    } else {
+        const gpu::LatticePush lattice_push{lattice_vertices, cells};
+        m.lattice_kernel->dispatch(cmd, m.lattice_set, &lattice_push, lattice_vertices);
+    }
     detail::barrier_compute_to_compute(cmd);
     timestamp(2);
 
