@@ -80,7 +80,8 @@ Fields fields_for(const Scenario& s, int step) {
 // the differences it inherits.
 StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, const Fields& f,
                                      const StageData& gpu,
-                                     const std::vector<glm::vec2>& gpu_previous_state) {
+                                     const std::vector<glm::vec2>& gpu_previous_state,
+                                     const std::vector<glm::vec3>& gpu_previous_lattice) {
     const Binding& b = cpu.binding();
     const MeshView mesh = cpu.rest_mesh();
     StageData e;
@@ -100,7 +101,10 @@ StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, 
                                                       s.dt, limit, instantaneous);
     if (match)
         match_lattice(b.lattice, gpu.state, s.settings.match.anchor, e.lattice_deformed);
-    else
+    else if (s.settings.sheet.method == SheetMethod::springs) {  // warm start, as the deformer
+        e.lattice_deformed = gpu_previous_lattice;
+        sheet_springs(b.lattice, b.springs, gpu.state, s.settings.sheet, e.lattice_deformed);
+    } else
         sheet_lattice(b.lattice, gpu.state, s.settings.sheet, e.lattice_deformed);
     e.lattice_relaxed = gpu.lattice_deformed;
     relax(b.springs, b.pinned, e.lattice_relaxed, s.settings.relax);
@@ -123,6 +127,7 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
           end_to_end_error[3] = {0, 0, 0};  // lattice, positions, normals
     StageData g;
     std::vector<glm::vec2> previous_state(cpu.binding().lattice.cell_count(), glm::vec2(0.0f));
+    std::vector<glm::vec3> previous_lattice = cpu.binding().rest_lattice;
     for (int step = 0; step < s.steps; ++step) {
         SCOPED_TRACE("step " + std::to_string(step));
         const Fields f = fields_for(s, step);
@@ -131,8 +136,9 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
         gpu.read_stages(g);
 
         // 1. Stage by stage, each kernel against the CPU stage fed the same input.
-        const StageData e = cpu_stages_from_gpu_inputs(cpu, s, f, g, previous_state);
+        const StageData e = cpu_stages_from_gpu_inputs(cpu, s, f, g, previous_state, previous_lattice);
         previous_state = g.state;
+        previous_lattice = g.lattice_deformed;
         float max_area = 0.0f, drive_scale = 1e-3f, state_scale = 1e-3f;
         for (const glm::vec4& v : e.face_values) max_area = std::max(max_area, v.z);
         for (std::size_t i = 0; i < e.drive.size(); ++i) {
@@ -213,6 +219,37 @@ TEST_F(Parity, SheetRandomAxesGaussianWindow) {
     s.settings.sheet.seed = 7;
     s.settings.sheet.window = FoldWindow::gaussian;
     s.domain = FieldDomain::per_triangle;
+    run_parity(ctx_, s);
+}
+
+// Issue 13.1: hinge folds about axes at any angle (the general lattice kernel), and the
+// literal eq. 4–6 with such axes.
+TEST_F(Parity, SheetHingeAnyAngleAxes) {
+    Scenario s = sheet_scenario(3000);
+    s.settings.sheet.fold_mode = FoldMode::hinge;
+    s.settings.sheet.axis_policy = FoldAxisPolicy::angle;
+    s.settings.sheet.seed = 9;
+    s.settings.sheet.lift = 12.0f;
+    s.settings.sheet.falloff = 2.5f;
+    s.settings.sheet.reach = 2.5f;
+    run_parity(ctx_, s);
+}
+
+TEST_F(Parity, SheetLiteralAnyAngleAxesGaussian) {
+    Scenario s = sheet_scenario(2000);
+    s.settings.sheet.axis_policy = FoldAxisPolicy::angle;
+    s.settings.sheet.window = FoldWindow::gaussian;
+    s.settings.sheet.falloff = 1.0f;
+    s.domain = FieldDomain::per_triangle;
+    run_parity(ctx_, s);
+}
+
+// Issue 13.2: the spring model (spring_model.comp), warm-started across the steps.
+TEST_F(Parity, SheetSpringModel) {
+    Scenario s = sheet_scenario(3000);
+    s.settings.sheet.method = SheetMethod::springs;
+    s.settings.sheet.contraction = 4.0f;
+    s.settings.sheet.spring_iterations = 24;
     run_parity(ctx_, s);
 }
 
