@@ -32,5 +32,5 @@ PY
     python3 "$here/sheet_locality.py" "$root/$name"
 }
 variant literal method=fold fold_mode=literal
-variant hinge method=fold fold_mode=hinge axis_policy=angle lift=25 max_fold=0.04 falloff=2.5 reach=2.5 sink=0.8
-variant springs method=springs contraction=2 spring_iterations=256
+variant hinge method=fold fold_mode=hinge axis_policy=angle lift=25 max_fold=0.04 falloff=2.5 reach=2.5 sink=1.0 alpha=0.002 beta=2.5
+variant springs method=springs contraction=2 spring_iterations=512

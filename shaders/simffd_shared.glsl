@@ -269,12 +269,15 @@ SIMFFD_FN float simffd_sheet_reach(float falloff, float reach, int shape, int mo
 // (issue 13.1). `q` = ((r−c)·e_x, (r−c)·e_y, (r−c)·e_z), `dir` the axis direction,
 // `inv_h` = (1/h_x, 1/h_y); a and b (along, across the axis) are measured in cells of the
 // lattice's metric along that direction (a/h_x, b/h_y for the axis-aligned e_x axis).
-// Hinge: the paper's "rotation about the axis", local both ways: the (b, z) offset turns
-// about the axis by ψ = λ·A·w(ã; f_u)·w(b̃; f)·clamp(2b̃, −1, 1), so both sides of the axis
-// rise toward the hotter face (A > 0: top) and the rotation fades along the axis (f_u,
-// `reach`) and across it (f). A rotation moves a point by O(ψ) only out of the plane (and
-// by z·ψ across the axis, the bending of a layer at height z), so in-plane lengths change by
-// O(ψ²): the hinge preserves length to first order. μ (pull) is not used. The hinge alone
+// Hinge: the paper's "rotation about the axis", local both ways: the sheet's mid-surface
+// point at offset b across the axis turns about the axis by ψ = λ·A·w(ã; f_u)·w(b̃; f)·
+// clamp(2b̃, −1, 1), so both sides of the axis rise toward the hotter face (A > 0: top) and
+// the rotation fades along the axis (f_u, `reach`) and across it (f). Both layers of the
+// lattice take their mid-surface point's move (the thickness direction stays along n: on a
+// lattice a few percent of a cell thick, turning it too makes neighbouring folds invert
+// tets; cof(F) still gives the turned surface's normal). A rotation moves a point by O(ψ)
+// only out of the plane, so in-plane lengths change by O(ψ²): the hinge preserves length to
+// first order. μ (pull) is not used. The hinge alone
 // only lifts (both sides rise toward the hotter face); `sink` (in cells) lowers the fold's
 // window by sink·h_v·λ·A·w(ã)·w(b̃) along n, so that the fold is a local dimple rather than a
 // lift of the burning region as a whole: 0.53 makes its mean lift over the default cosine
@@ -301,7 +304,7 @@ SIMFFD_FN vec3 simffd_sheet_fold_term(vec3 q, vec2 dir, vec2 inv_h, float fold, 
     float sn = sin(psi);
     float half_sn = sin(0.5f * psi);
     float cm1 = -2.0f * half_sn * half_sn;  // cos ψ − 1 without cancellation
-    return vec3(perp * (b * cm1 - q.z * sn), b * sn + q.z * cm1 - sink * amount / k_v);
+    return vec3(perp * (b * cm1), b * sn - sink * amount / k_v);
 }
 
 // The spring model (issue 13.2): the rest length of a spring whose rest offset has in-plane
