@@ -31,8 +31,19 @@ Scene builtin_scene(const std::string& name) {
         s.mesh.target_vertices = 20000;
         // A thin sheet: the flame below barely reaches the other face.
         s.burn.plume_drop = 0.01f;
-        // Folds clamped and enough Jacobi iterations to end near (1+τ) with no inverted tets.
-        s.deformer.sheet.max_fold = 0.15f;
+        // Local hinge folds at any angle (docs/sheet_models.md: they crumple the paper next to
+        // the fire and leave the rest flat); a fold sinks its window so that it dimples rather
+        // than lifts the burning paper off its flame. Enough Jacobi iterations to end near (1+τ).
+        SheetParams& p = s.deformer.sheet;
+        p.fold_mode = FoldMode::hinge;
+        p.axis_policy = FoldAxisPolicy::angle;
+        p.lift = 25.0f;
+        p.max_fold = 0.04f;
+        p.falloff = 2.5f;
+        p.reach = 2.5f;
+        p.sink = 1.0f;
+        p.alpha = 0.002f;
+        p.beta = 2.5f;
         s.deformer.relax.iterations = 128;
         s.camera.azimuth_deg = -60.0f;
         s.camera.elevation_deg = 40.0f;
@@ -70,7 +81,23 @@ struct EnumNames<FoldAxisPolicy> {
         {FoldAxisPolicy::alternate, "alternate"},
         {FoldAxisPolicy::x, "x"},
         {FoldAxisPolicy::y, "y"},
-        {FoldAxisPolicy::random, "random"}};
+        {FoldAxisPolicy::random, "random"},
+        {FoldAxisPolicy::angle, "angle"}};
+};
+template <>
+struct EnumNames<NormalMode> {
+    static constexpr std::pair<NormalMode, const char*> v[] = {{NormalMode::smooth, "smooth"},
+                                                               {NormalMode::tet, "tet"}};
+};
+template <>
+struct EnumNames<FoldMode> {
+    static constexpr std::pair<FoldMode, const char*> v[] = {{FoldMode::literal, "literal"},
+                                                             {FoldMode::hinge, "hinge"}};
+};
+template <>
+struct EnumNames<SheetMethod> {
+    static constexpr std::pair<SheetMethod, const char*> v[] = {{SheetMethod::fold, "fold"},
+                                                                {SheetMethod::springs, "springs"}};
 };
 
 template <class E>
@@ -285,6 +312,7 @@ void describe_scene(Io& io, S& s) {
         });
         x.field("object_to_world", d.object_to_world);
         x.field("threads", d.threads);
+        x.field("normals", d.normals);
         x.object("match", [&](auto& m) {
             m.field("cells", d.match.cells);
             m.field("alpha", d.match.alpha);
@@ -292,6 +320,7 @@ void describe_scene(Io& io, S& s) {
             m.field("temperature_threshold", d.match.temperature_threshold);
             m.field("pyrolysis_threshold", d.match.pyrolysis_threshold);
             m.field("max_angle", d.match.max_angle);
+            m.field("max_bend_strain", d.match.max_bend_strain);
             m.field("instantaneous", d.match.instantaneous);
             m.field("anchor", d.match.anchor);
         });
@@ -310,6 +339,13 @@ void describe_scene(Io& io, S& s) {
             p.field("window", d.sheet.window);
             p.field("axis_policy", d.sheet.axis_policy);
             p.field("seed", d.sheet.seed);
+            p.field("method", d.sheet.method);
+            p.field("fold_mode", d.sheet.fold_mode);
+            p.field("reach", d.sheet.reach);
+            p.field("sink", d.sheet.sink);
+            p.field("contraction", d.sheet.contraction);
+            p.field("max_contraction", d.sheet.max_contraction);
+            p.field("spring_iterations", d.sheet.spring_iterations);
         });
         x.object("relax", [&](auto& r) {
             r.field("tau", d.relax.tau);
@@ -342,6 +378,8 @@ void describe_scene(Io& io, S& s) {
         x.field("reaction_step", b.reaction_step);
         x.field("stability", b.stability);
         x.field("max_substeps", b.max_substeps);
+        x.field("diffusion_iterations", b.diffusion_iterations);
+        x.field("char_oxidation_speed", b.char_oxidation_speed);
         x.field("threads", b.threads);
     });
     io.object("ignition", [&](auto& x) {

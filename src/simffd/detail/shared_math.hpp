@@ -5,6 +5,7 @@
 #include <glm/glm.hpp>
 
 namespace simffd::shared {
+using glm::ivec2;
 using glm::ivec3;
 using glm::ivec4;
 using glm::mat3;
@@ -22,6 +23,10 @@ using glm::exp;
 using glm::floatBitsToUint;
 using glm::inversesqrt;
 using glm::length;
+using glm::ceil;
+using glm::floor;
+using glm::sqrt;
+using glm::max;
 using glm::min;
 using glm::sin;
 using glm::transpose;
