@@ -4,6 +4,8 @@ find_package(assimp CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_program(SIMFFD_GLSLANG_VALIDATOR glslangValidator REQUIRED)
+# tinygltf (Debian libtinygltf-dev: one header, with nlohmann/json) writes animation.glb.
+find_path(SIMFFD_TINYGLTF_INCLUDE tiny_gltf.h REQUIRED)
 
 # The renderer's shaders, compiled at build time to SPIR-V headers in the build tree only
 # (const uint32_t NAME[] = {...}).
@@ -41,12 +43,18 @@ endif()
 
 add_library(simffd_app_lib STATIC
     cli.cpp cli.hpp
+    frame_metrics.cpp frame_metrics.hpp
+    gltf_export.cpp gltf_export.hpp
+    output_dir.cpp output_dir.hpp
+    plots.cpp plots.hpp
+    progress.cpp progress.hpp
     renderer.cpp renderer.hpp
     run.cpp run.hpp
+    run_report.cpp run_report.hpp
     ${SIMFFD_APP_SPIRV_HEADERS})
 target_include_directories(simffd_app_lib
     PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-    PRIVATE ${SIMFFD_APP_SPIRV_DIR})
+    PRIVATE ${SIMFFD_APP_SPIRV_DIR} ${SIMFFD_TINYGLTF_INCLUDE})
 target_link_libraries(simffd_app_lib
     PUBLIC simffd::vulkan simffd_app_io
     PRIVATE CLI11::CLI11)

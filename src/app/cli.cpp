@@ -1,6 +1,5 @@
 #include "cli.hpp"
 
-#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
@@ -18,36 +17,12 @@
 #include <simffd/error.hpp>
 #include <simffd/version.hpp>
 
+#include "progress.hpp"
 #include "run.hpp"
 #include "scene.hpp"
 
 namespace simffd::app {
 
-namespace {
-
-// "[#######.......]  12/72 frames  3.4 s" on one line, rewritten in place.
-class Progress {
-public:
-    explicit Progress(bool enabled) : enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
-    ~Progress() {
-        if (enabled_ && drawn_) std::fputc('\n', stderr);
-    }
-    void operator()(int done, int total) {
-        if (!enabled_) return;
-        const int width = 30, fill = total > 0 ? done * width / total : width;
-        double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-        std::fprintf(stderr, "\r[%s%s] %d/%d frames  %.1f s", std::string(fill, '#').c_str(),
-                     std::string(width - fill, '.').c_str(), done, total, s);
-        std::fflush(stderr);
-        drawn_ = true;
-    }
-
-private:
-    bool enabled_, drawn_ = false;
-    std::chrono::steady_clock::time_point start_;
-};
-
-}  // namespace
 
 int run_cli(int argc, char** argv) {
     CLI::App app{"simffd — simulation-guided free-form deformation: burn a match or a sheet "
@@ -154,7 +129,7 @@ int run_cli(int argc, char** argv) {
         if (r.verify && r.backend != "vulkan")
             throw Error("--verify compares the Vulkan backend with the CPU reference: it needs --backend vulkan");
 
-        Progress progress(!quiet && isatty(STDERR_FILENO));
+        Progress progress(!quiet, isatty(STDERR_FILENO));
         RunHooks hooks;
         hooks.quiet = quiet;
         hooks.progress = [&progress](int done, int total) { progress(done, total); };

@@ -1,7 +1,9 @@
 #include "image.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <random>
 #include <system_error>
@@ -9,6 +11,7 @@
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #define STBI_WRITE_NO_STDIO
 #include <stb/stb_image_write.h>
+#include <stb/stb_easy_font.h>
 
 #include <simffd/error.hpp>
 
@@ -18,16 +21,23 @@ void write_file_atomic(const std::string& path, std::span<const std::uint8_t> by
     namespace fs = std::filesystem;
     std::random_device rd;
     const std::string tmp = path + ".tmp" + std::to_string(rd() & 0xffffff);
+    errno = 0;
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) throw Error("cannot write '" + path + "': cannot create a temporary file");
+    if (!f)
+        throw Error("cannot write '" + path + "': cannot create a temporary file: " + std::strerror(errno));
     bool ok = bytes.empty() || std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
     ok = std::fflush(f) == 0 && ok;
+    int err = errno;
     ok = std::fclose(f) == 0 && ok;
+    if (!err) err = errno;
     std::error_code ec;
     if (ok) fs::rename(tmp, path, ec);
     if (!ok || ec) {
-        fs::remove(tmp, ec);
-        throw Error("cannot write '" + path + "'" + (ok ? ": rename failed" : ": write failed"));
+        std::error_code ignored;
+        fs::remove(tmp, ignored);
+        throw Error("cannot write '" + path + "'" +
+                    (ok ? ": rename failed: " + ec.message()
+                        : std::string(": write failed: ") + std::strerror(err ? err : EIO)));
     }
 }
 
@@ -69,6 +79,35 @@ Image downsample2(const Image& in) {
                 out.rgba[(std::size_t(y) * out.width + x) * 4 + c] = std::uint8_t((s + 2) / 4);
             }
     return out;
+}
+
+void draw_text(Image& image, int x, int y, const std::string& text, std::uint32_t rgba, int scale) {
+    // stb_easy_font emits axis-aligned quads (4 vertices of 16 bytes: x, y, z, colour).
+    static thread_local std::vector<char> buffer(64 * 1024);
+    std::string copy = text;
+    const int quads = stb_easy_font_print(0, 0, copy.data(), nullptr, buffer.data(), int(buffer.size()));
+    for (int q = 0; q < quads; ++q) {
+        const float* v = reinterpret_cast<const float*>(buffer.data() + q * 64);
+        const int x0 = x + int(v[0] * scale), y0 = y + int(v[1] * scale);
+        const int x1 = x + int(v[8] * scale), y1 = y + int(v[9] * scale);
+        for (int py = std::max(y0, 0); py < std::min(y1, image.height); ++py)
+            for (int px = std::max(x0, 0); px < std::min(x1, image.width); ++px)
+                for (int c = 0; c < 4; ++c)
+                    image.rgba[(std::size_t(py) * image.width + px) * 4 + c] = std::uint8_t(rgba >> (8 * c));
+    }
+}
+
+void label(Image& image, const std::string& text, int scale) {
+    std::string copy = text;
+    const int w = stb_easy_font_width(copy.data()) * scale, h = stb_easy_font_height(copy.data()) * scale;
+    // A dark box behind the text, top left.
+    for (int py = 0; py < std::min(h + 3 * scale, image.height); ++py)
+        for (int px = 0; px < std::min(w + 3 * scale, image.width); ++px)
+            for (int c = 0; c < 3; ++c) {
+                auto& b = image.rgba[(std::size_t(py) * image.width + px) * 4 + c];
+                b = std::uint8_t(b / 4);
+            }
+    draw_text(image, 2 * scale, 2 * scale, text, 0xffe8e8e8u, scale);
 }
 
 Image contact_sheet(std::span<const Image> tiles, int columns, int gap, std::uint32_t bg) {

@@ -24,6 +24,12 @@ void write_png(const std::string& path, const Image& image);
 // Half size, 2×2 box filter (odd edges dropped).
 Image downsample2(const Image& image);
 
+// Draws `text` (ASCII, stb_easy_font, ~6 px per character at scale 1) with its top-left
+// corner at (x, y), clipped to the image.
+void draw_text(Image& image, int x, int y, const std::string& text, std::uint32_t rgba, int scale = 1);
+// `text` in the top-left corner on a darkened box (contact-sheet tiles: frame and time).
+void label(Image& image, const std::string& text, int scale = 1);
+
 // Tiles in rows of `columns`, separated by `gap` pixels of `background`. All tiles must
 // have the same size.
 Image contact_sheet(std::span<const Image> tiles, int columns, int gap = 4,

@@ -72,7 +72,7 @@ struct Renderer::Impl {
         VkDeviceMemory memory = VK_NULL_HANDLE;
         VkImageView view = VK_NULL_HANDLE;
     };
-    Buffer vertices, colors, indices, readback;
+    Buffer vertices, colors, burnt, indices, readback;
     ImageRes color, depth;
     VkRenderPass render_pass = VK_NULL_HANDLE;
     VkFramebuffer framebuffer = VK_NULL_HANDLE;
@@ -91,7 +91,7 @@ struct Renderer::Impl {
             if (im->image) vkDestroyImage(device, im->image, nullptr);
             if (im->memory) vkFreeMemory(device, im->memory, nullptr);
         }
-        for (Buffer* b : {&vertices, &colors, &indices, &readback}) {
+        for (Buffer* b : {&vertices, &colors, &burnt, &indices, &readback}) {
             if (b->buffer) vkDestroyBuffer(device, b->buffer, nullptr);
             if (b->memory) vkFreeMemory(device, b->memory, nullptr);  // unmaps
         }
@@ -245,18 +245,21 @@ struct Renderer::Impl {
         stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
         stages[1].module = fs;
 
-        // Binding 0: the deformer's output {position, normal}; binding 1: colours.
-        VkVertexInputBindingDescription bindings[2] = {
-            {0, 24, VK_VERTEX_INPUT_RATE_VERTEX}, {1, sizeof(VertexColor), VK_VERTEX_INPUT_RATE_VERTEX}};
-        VkVertexInputAttributeDescription attrs[4] = {
+        // Binding 0: the deformer's output {position, normal}; binding 1: colours;
+        // binding 2: burnt (0 intact … 1 gone).
+        VkVertexInputBindingDescription bindings[3] = {{0, 24, VK_VERTEX_INPUT_RATE_VERTEX},
+                                                       {1, sizeof(VertexColor), VK_VERTEX_INPUT_RATE_VERTEX},
+                                                       {2, 4, VK_VERTEX_INPUT_RATE_VERTEX}};
+        VkVertexInputAttributeDescription attrs[5] = {
             {0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},
             {1, 0, VK_FORMAT_R32G32B32_SFLOAT, 12},
             {2, 1, VK_FORMAT_R8G8B8A8_UNORM, 0},
-            {3, 1, VK_FORMAT_R8G8B8A8_UNORM, 4}};
+            {3, 1, VK_FORMAT_R8G8B8A8_UNORM, 4},
+            {4, 2, VK_FORMAT_R32_SFLOAT, 0}};
         VkPipelineVertexInputStateCreateInfo vi{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
-        vi.vertexBindingDescriptionCount = 2;
+        vi.vertexBindingDescriptionCount = 3;
         vi.pVertexBindingDescriptions = bindings;
-        vi.vertexAttributeDescriptionCount = 4;
+        vi.vertexAttributeDescriptionCount = 5;
         vi.pVertexAttributeDescriptions = attrs;
         VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
         ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
@@ -333,12 +336,14 @@ Renderer::Renderer(std::shared_ptr<simffd::vk::Context> context, int width, int 
                                    VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
     m.colors = m.make_buffer(VkDeviceSize(vertex_count) * sizeof(VertexColor),
                              VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+    m.burnt = m.make_buffer(VkDeviceSize(vertex_count) * 4, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
     m.indices = m.make_buffer(VkDeviceSize(indices.size()) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
     m.readback = m.make_buffer(VkDeviceSize(width) * height * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT,
                                /*cached=*/true);
     std::memcpy(m.indices.mapped, indices.data(), indices.size() * 4);
     std::memset(m.vertices.mapped, 0, std::size_t(m.vertices.size));
     for (VertexColor& c : colors()) c = VertexColor{};
+    std::memset(m.burnt.mapped, 0, std::size_t(m.burnt.size));
 
     m.color = m.make_image(kColorFormat,
                            VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
@@ -370,6 +375,10 @@ std::span<VertexColor> Renderer::colors() {
     return {static_cast<VertexColor*>(impl_->colors.mapped), impl_->vertex_count};
 }
 
+std::span<float> Renderer::burnt() {
+    return {static_cast<float*>(impl_->burnt.mapped), impl_->vertex_count};
+}
+
 void Renderer::render(const std::function<void(VkCommandBuffer)>& before, Image& out) {
     Impl& m = *impl_;
     context_->submit_and_wait([&](VkCommandBuffer cmd) {
@@ -397,9 +406,9 @@ void Renderer::render(const std::function<void(VkCommandBuffer)>& before, Image&
                          glm::vec4(camera_.eye, 1.0f)};
         vkCmdPushConstants(cmd, m.layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT,
                            0, sizeof pc, &pc);
-        VkBuffer vbs[2] = {m.vertices.buffer, m.colors.buffer};
-        VkDeviceSize offsets[2] = {0, 0};
-        vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offsets);
+        VkBuffer vbs[3] = {m.vertices.buffer, m.colors.buffer, m.burnt.buffer};
+        VkDeviceSize offsets[3] = {0, 0, 0};
+        vkCmdBindVertexBuffers(cmd, 0, 3, vbs, offsets);
         vkCmdBindIndexBuffer(cmd, m.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
         vkCmdDrawIndexed(cmd, m.index_count, 1, 0, 0, 0);
         vkCmdEndRenderPass(cmd);

@@ -10,7 +10,8 @@
 // and a copy of the colour image to a host buffer; one submission.
 // The vertex buffer is interleaved {position, normal} (24 bytes), VERTEX|STORAGE usage, in
 // host-visible memory, so a CPU backend can write it and the app can read the deformed
-// positions back for the burn coupling. A second per-vertex buffer holds the colours.
+// positions back for the burn coupling. Two more per-vertex buffers hold the colours and
+// how burnt away each vertex is (holes).
 #pragma once
 
 #include <cstddef>
@@ -59,6 +60,10 @@ public:
     // The mapped vertex buffer: vertex_count × {px,py,pz,nx,ny,nz}. Valid between renders.
     std::span<float> vertices();
     std::span<VertexColor> colors();
+    // Per vertex, 0 intact … 1 burnt away (all 0 initially). Fragments where the
+    // interpolated value is ≥ 0.5 are discarded, so a hole's edge follows the 0.5 iso-line
+    // across triangles; just inside it (0.3 … 0.5) the surface glows like a burning rim.
+    std::span<float> burnt();
 
     void set_camera(const Camera& camera) { camera_ = camera; }
     // Records `before` (may be empty), the compute→vertex barrier, the draw and the

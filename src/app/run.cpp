@@ -9,15 +9,20 @@
 #include <limits>
 #include <memory>
 #include <optional>
-#include <regex>
+#include <span>
 
 #include <simffd/error.hpp>
 #include <simffd/version.hpp>
 #include <simffd/vulkan.hpp>
 
+#include "frame_metrics.hpp"
+#include "gltf_export.hpp"
 #include "image.hpp"
 #include "mesh_io.hpp"
+#include "output_dir.hpp"
+#include "plots.hpp"
 #include "renderer.hpp"
+#include "run_report.hpp"
 
 namespace simffd::app {
 
@@ -79,24 +84,24 @@ struct Bounds {
 
 glm::vec3 transform_point(const glm::mat4& m, glm::vec3 p) { return glm::vec3(m * glm::vec4(p, 1.0f)); }
 
-// Stale outputs of an earlier run must not mix with this one's.
-void remove_stale(const fs::path& dir, const std::regex& pattern) {
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec)) return;
-    for (auto& e : fs::directory_iterator(dir, ec))
-        if (e.is_regular_file() && std::regex_match(e.path().filename().string(), pattern))
-            fs::remove(e.path(), ec);
-}
-
 std::string frame_name(int f, const char* ext) {
     char name[64];
     std::snprintf(name, sizeof name, "frame_%04d.%s", f, ext);
     return name;
 }
 
-struct Timers {
-    double burn = 0, deform = 0, render = 0, readback = 0, verify = 0, png = 0, meshes = 0;
-};
+// Triangles with all three vertices burnt away (≥ 0.5) are left out of exported meshes;
+// the vertex list stays whole so frames correspond vertex by vertex.
+std::vector<std::uint32_t> kept_triangles(std::span<const std::uint32_t> indices, std::span<const float> burnt) {
+    std::vector<std::uint32_t> kept;
+    kept.reserve(indices.size());
+    for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+        const std::uint32_t a = indices[t], b = indices[t + 1], c = indices[t + 2];
+        if (burnt[a] >= 0.5f && burnt[b] >= 0.5f && burnt[c] >= 0.5f) continue;
+        kept.insert(kept.end(), {a, b, c});
+    }
+    return kept;
+}
 
 }  // namespace
 
@@ -145,7 +150,13 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
     validate_scene(scene);
     const RunSettings& run = scene.run;
     const auto t_start = Clock::now();
-    Timers timers;
+    RunTotals totals;
+    Timers& timers = totals.timers;
+
+    // The output set is built aside and swapped in at the end; the lock makes a second run
+    // on the same DIR fail now, before any work.
+    OutputDir out_dir(run.out);
+    const fs::path out = out_dir.staging();
 
     // ---- inputs -------------------------------------------------------------------------
     const Mesh mesh = scene_mesh(scene);
@@ -158,10 +169,15 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
     validate_settings(settings);
     const glm::mat4& to_world = settings.object_to_world;
 
-    std::vector<glm::vec3> world(nv), world_rest(nv), world_normals(nv);
+    std::vector<glm::vec3> world(nv), world_rest(nv), world_normals(nv), rest_normals(nv);
+    const glm::mat3 normal_matrix = glm::transpose(glm::inverse(glm::mat3(to_world)));
     Bounds bounds;
     for (std::size_t v = 0; v < nv; ++v) {
         world_rest[v] = transform_point(to_world, mesh.positions[v]);
+        if (v < mesh.normals.size()) {
+            const glm::vec3 n = normal_matrix * mesh.normals[v];
+            rest_normals[v] = glm::length(n) > 0.0f ? glm::normalize(n) : n;
+        }
         bounds.add(world_rest[v]);
     }
     world = world_rest;
@@ -172,6 +188,10 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
             to_world, scene.model == Model::match ? burn::match_ignition_point(view)
                                                   : burn::sheet_ignition_point(view));
     burn::BurnSim sim(view, scene.burn, ignition, run.seed);
+    // How burnt away each vertex is, 0 intact … 1 gone: holes in the renderer and the
+    // exported meshes. TODO(lead, issue 13.3): fill from BurnSim::burnt_away() once the burn
+    // branch is merged — see the line marked BURNT_AWAY in the loop. Until then all 0.
+    std::vector<float> burnt(nv, 0.0f);
 
     // Base colours: wood with a red head on the built-in match, paper on the sheet.
     std::vector<glm::vec3> base(nv);
@@ -203,50 +223,40 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
         };
         context = vk::Context::create_headless(options);
     }
-    const std::string device = context ? context->device_name() : "none (CPU only)";
+    totals.device = context ? context->device_name() : "none (CPU only)";
 
+    std::unique_ptr<vk::VulkanDeformer> gpu;
+    std::unique_ptr<CpuDeformer> cpu;
+    if (use_vulkan) gpu = std::make_unique<vk::VulkanDeformer>(context, view, settings);
+    if (!use_vulkan || run.verify) cpu = std::make_unique<CpuDeformer>(view, settings);
+    const Deformer& primary = gpu ? static_cast<const Deformer&>(*gpu) : *cpu;
+    const Lattice& lattice = primary.binding().lattice;
+    FrameMetrics metrics(scene.model, lattice, primary.binding().rest_lattice, to_world, world_rest,
+                         settings.match.anchor == Anchor::end);
+
+    // The camera's azimuth is measured from the mesh's main axis (FrameMetrics::heading_deg),
+    // so the match's bending plane faces the camera however the mesh lies.
+    const CameraSettings& cam = scene.camera;
+    totals.camera_azimuth_deg = cam.azimuth_deg + metrics.heading_deg();
     std::unique_ptr<Renderer> renderer;
     if (run.render) {
         renderer = std::make_unique<Renderer>(context, run.width, run.height,
                                               std::span<const std::uint32_t>(mesh.indices), nv);
-        const CameraSettings& c = scene.camera;
         const glm::vec3 center = 0.5f * (bounds.lo + bounds.hi);
-        const float radius = std::max(0.5f * glm::length(bounds.hi - bounds.lo), 1e-6f) * c.margin;
-        renderer->set_camera(look_at_sphere(center + c.target_offset * radius, radius,
-                                            c.azimuth_deg, c.elevation_deg, c.fov_deg,
-                                            float(run.width) / float(run.height)));
+        const float radius = std::max(0.5f * glm::length(bounds.hi - bounds.lo), 1e-6f) * cam.margin;
+        renderer->set_camera(look_at_sphere(center + cam.target_offset * radius, radius, totals.camera_azimuth_deg,
+                                            cam.elevation_deg, cam.fov_deg, float(run.width) / float(run.height)));
+        if (gpu) gpu->set_output(renderer->vertex_target());
     }
-
-    std::unique_ptr<vk::VulkanDeformer> gpu;
-    std::unique_ptr<CpuDeformer> cpu;
-    if (use_vulkan) {
-        gpu = std::make_unique<vk::VulkanDeformer>(context, view, settings);
-        if (renderer) gpu->set_output(renderer->vertex_target());
-    }
-    if (!use_vulkan || run.verify) cpu = std::make_unique<CpuDeformer>(view, settings);
-    const Deformer& primary = gpu ? static_cast<const Deformer&>(*gpu) : *cpu;
-    const Lattice& lattice = primary.binding().lattice;
-    const std::vector<glm::vec3>& rest_lattice = primary.binding().rest_lattice;
 
     // ---- outputs ------------------------------------------------------------------------
-    const fs::path out = run.out;
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    if (ec) throw Error("cannot create output directory '" + out.string() + "': " + ec.message());
-    // Temporary files of a run that was killed mid-write (write_file_atomic's NAME.tmpN).
-    remove_stale(out, std::regex(R"((summary\.json|contact_sheet\.png)\.tmp\d+)"));
-    remove_stale(out / "frames", std::regex(R"(frame_\d{4,}\.png\.tmp\d+)"));
-    remove_stale(out / "meshes", std::regex(R"(frame_\d{4,}\.obj\.tmp\d+)"));
-    if (run.render) {
-        fs::create_directories(out / "frames", ec);
-        if (ec) throw Error("cannot create '" + (out / "frames").string() + "'");
-        remove_stale(out / "frames", std::regex(R"(frame_\d{4,}\.png)"));
-    }
-    if (run.export_meshes) {
-        fs::create_directories(out / "meshes", ec);
-        if (ec) throw Error("cannot create '" + (out / "meshes").string() + "'");
-        remove_stale(out / "meshes", std::regex(R"(frame_\d{4,}\.obj)"));
-    }
+    auto make_dir = [&](const fs::path& p) {
+        std::error_code ec;
+        fs::create_directories(p, ec);
+        if (ec) throw Error("cannot create '" + p.string() + "': " + ec.message());
+    };
+    if (run.render) make_dir(out / "frames");
+    if (run.export_meshes) make_dir(out / "meshes");
     std::vector<int> contact_indices;
     {
         int n = std::min(run.contact_frames, run.frames);
@@ -257,14 +267,16 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
                               contact_indices.end());
     }
     std::vector<Image> thumbnails;
+    constexpr double kFps = 24.0;  // playback rate of animation.glb and animation.mp4
+    AnimationExport animation(world_rest, rest_normals, mesh.indices, run.frames, kFps);
+    std::vector<VertexColor> colors(nv);
+    std::vector<std::uint32_t> export_colors(nv);
 
     // ---- the loop -----------------------------------------------------------------------
     RunResult result;
-    result.device = device;
+    result.device = totals.device;
     StageData gpu_stages;
-    StageErrors worst;
-    vk::StageTimings gpu_time_sum;
-    int gpu_steps = 0;
+    StageErrors& worst = totals.worst;
     const float h = run.dt / float(run.substeps);
     Image frame_image;
 
@@ -290,12 +302,12 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
             if (gpu) {
                 gpu->step(fields, h);
                 const vk::StageTimings gt = gpu->timings();
-                gpu_time_sum.average_ms += gt.average_ms;
-                gpu_time_sum.deform_ms += gt.deform_ms;
-                gpu_time_sum.relax_ms += gt.relax_ms;
-                gpu_time_sum.apply_ms += gt.apply_ms;
-                gpu_time_sum.total_ms += gt.total_ms;
-                ++gpu_steps;
+                totals.gpu_sum.average_ms += gt.average_ms;
+                totals.gpu_sum.deform_ms += gt.deform_ms;
+                totals.gpu_sum.relax_ms += gt.relax_ms;
+                totals.gpu_sum.apply_ms += gt.apply_ms;
+                totals.gpu_sum.total_ms += gt.total_ms;
+                ++totals.gpu_steps;
             } else {
                 cpu->step(fields, h);
             }
@@ -327,7 +339,11 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
                 timers.verify += ms_since(t);
             }
         }
+        // BURNT_AWAY: std::copy(sim.burnt_away().begin(), sim.burnt_away().end(), burnt.begin());
 
+        for (std::size_t i = 0; i < nv; ++i)
+            colors[i] = burn_color(base[i], sim.temperature()[i], sim.fuel()[i], scene.burn.initial_fuel,
+                                   sim.charred()[i] != 0, sim.pyrolysis_rate()[i]);
         if (renderer) {
             auto t = Clock::now();
             if (!gpu) {  // CPU backend: upload its positions to the same vertex buffer
@@ -338,11 +354,8 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
                     v[6 * i + 5] = world_normals[i].z;
                 }
             }
-            auto colors = renderer->colors();
-            for (std::size_t i = 0; i < nv; ++i)
-                colors[i] = burn_color(base[i], sim.temperature()[i], sim.fuel()[i],
-                                       scene.burn.initial_fuel, sim.charred()[i] != 0,
-                                       sim.pyrolysis_rate()[i]);
+            std::copy(colors.begin(), colors.end(), renderer->colors().begin());
+            std::copy(burnt.begin(), burnt.end(), renderer->burnt().begin());
             renderer->render(nullptr, frame_image);
             timers.render += ms_since(t);
         }
@@ -358,155 +371,92 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
         rec.max_temperature = sim.stats().max_temperature;
         rec.burning_fraction = sim.stats().burning_fraction;
         rec.charred_fraction = sim.stats().charred_fraction;
-        rec.max_lift = -std::numeric_limits<float>::max();
-        for (std::size_t v = 0; v < nv; ++v) rec.max_lift = std::max(rec.max_lift, world[v].z - world_rest[v].z);
-        if (st.lattice_relaxed.size() == rest_lattice.size()) {
-            auto lat = [&](std::size_t i, bool rest) {
-                return transform_point(to_world, rest ? rest_lattice[i] : st.lattice_relaxed[i]);
-            };
-            if (scene.model == Model::match) {
-                const int n = lattice.cells.z;
-                const bool free_is_start = settings.match.anchor == Anchor::end;
-                const int tip = free_is_start ? 0 : n, prev = free_is_start ? 1 : n - 1;
-                auto slice = [&](int k, bool rest) {
-                    glm::vec3 c(0.0f);
-                    for (int j = 0; j <= lattice.cells.y; ++j)
-                        for (int i = 0; i <= lattice.cells.x; ++i) c += lat(lattice.vertex_index(i, j, k), rest);
-                    return c / float((lattice.cells.x + 1) * (lattice.cells.y + 1));
-                };
-                glm::vec3 d = slice(tip, false) - slice(prev, false);
-                glm::vec3 axis = slice(tip, true) - slice(prev, true);
-                glm::vec3 horizontal = glm::normalize(glm::vec3(axis.x, axis.y, 0.0f) + glm::vec3(1e-12f));
-                rec.tip_angle_deg = glm::degrees(std::atan2(d.z, glm::dot(d, horizontal)));
-                rec.tip_lift = slice(tip, false).z - slice(tip, true).z;
-            } else {
-                float lift = -std::numeric_limits<float>::max();
-                for (int k : {0, lattice.cells.z})
-                    for (int j : {0, lattice.cells.y})
-                        for (int i : {0, lattice.cells.x}) {
-                            std::size_t idx = lattice.vertex_index(i, j, k);
-                            lift = std::max(lift, lat(idx, false).z - lat(idx, true).z);
-                        }
-                rec.tip_lift = lift;
-            }
-        }
+        metrics.measure(world, st.lattice_relaxed, rec);
         result.frames.push_back(rec);
 
         if (renderer) {
             auto t = Clock::now();
             write_png((out / "frames" / frame_name(f, "png")).string(), frame_image);
-            if (std::find(contact_indices.begin(), contact_indices.end(), f) != contact_indices.end())
+            if (std::find(contact_indices.begin(), contact_indices.end(), f) != contact_indices.end()) {
                 thumbnails.push_back(downsample2(frame_image));
+                char text[64];
+                std::snprintf(text, sizeof text, "frame %d  t = %.2f s", f, rec.time);
+                label(thumbnails.back(), text, thumbnails.back().width >= 200 ? 2 : 1);
+            }
             timers.png += ms_since(t);
         }
         if (run.export_meshes) {
             auto t = Clock::now();
             write_file_atomic((out / "meshes" / frame_name(f, "obj")).string(),
-                              obj_text(world, world_normals, mesh.indices));
+                              obj_text(world, world_normals, kept_triangles(mesh.indices, burnt)));
             timers.meshes += ms_since(t);
+        }
+        if (animation.wants(f)) {
+            auto t = Clock::now();
+            for (std::size_t i = 0; i < nv; ++i)
+                export_colors[i] = export_color(colors[i].albedo, colors[i].emission, burnt[i]);
+            animation.add_frame(f, world, export_colors, burnt);
+            timers.animation += ms_since(t);
         }
         if (hooks.progress) hooks.progress(f + 1, run.frames);
     }
 
+    // ---- the rest of the set ------------------------------------------------------------
+    auto note = [&](const std::string& what, const std::string& text) {
+        totals.outputs[what] = {{"written", false}, {"note", text}};
+        totals.notes.push_back(text);
+        std::fprintf(stderr, "simffd: note: %s\n", text.c_str());
+    };
+    auto written = [&](const std::string& what) { totals.outputs[what] = {{"written", true}}; };
     if (renderer && !thumbnails.empty()) {
         auto t = Clock::now();
         write_png((out / "contact_sheet.png").string(), contact_sheet(thumbnails, run.contact_columns));
         timers.png += ms_since(t);
+        written("contact_sheet.png");
+    }
+    {
+        auto t = Clock::now();
+        const nlohmann::json info = animation.info();
+        animation.write((out / "animation.glb").string());
+        totals.outputs["animation.glb"] = info;
+        totals.outputs["animation.glb"]["written"] = true;
+        timers.animation += ms_since(t);
+    }
+    write_file_atomic((out / "per_frame.csv").string(), per_frame_csv(result.frames));
+    write_file_atomic((out / "plots.gp").string(), gnuplot_script(scene.model == Model::match));
+    written("per_frame.csv");
+    {
+        auto t = Clock::now();
+        const ToolResult plots = draw_plots(out);
+        if (plots.ran) written("plots.png"); else note("plots.png", plots.note);
+        timers.plots += ms_since(t);
+    }
+    if (renderer) {
+        auto t = Clock::now();
+        const ToolResult video = encode_video(out, kFps);
+        if (video.ran) written("animation.mp4"); else note("animation.mp4", video.note);
+        timers.video += ms_since(t);
     }
 
     // ---- summary ------------------------------------------------------------------------
     result.verify = worst;
-    const bool verify_ok = !(gpu && cpu) || worst.max() <= run.verify_tolerance;
+    totals.verified = gpu && cpu;
+    totals.verify_ok = !totals.verified || worst.max() <= run.verify_tolerance;
     if (context) validation_messages = std::max(validation_messages, context->validation_message_count());
-    const double total_ms = ms_since(t_start);
+    totals.validation_messages = validation_messages;
+    totals.backend = run.backend;
+    totals.vertices = nv;
+    totals.triangles = mesh.indices.size() / 3;
+    totals.cells = lattice.cells;
+    totals.lattice_vertices = lattice.vertex_count();
+    totals.simulated_seconds = sim.time();
+    totals.total_ms = ms_since(t_start);
+    result.summary = make_summary(scene, result, totals);
+    write_file_atomic((out / "summary.json").string(), result.summary.dump(2) + "\n");
+    out_dir.commit();
 
-    json per_frame = json::array();
-    std::size_t max_inverted = 0;
-    float worst_stretch = 1.0f;
-    for (const FrameRecord& r : result.frames) {
-        per_frame.push_back({{"frame", r.frame},
-                             {"time", r.time},
-                             {"tip_angle_deg", r.tip_angle_deg},
-                             {"tip_lift", r.tip_lift},
-                             {"max_lift", r.max_lift},
-                             {"max_stretch", r.max_stretch},
-                             {"inverted_tets", r.inverted_tets},
-                             {"max_temperature", r.max_temperature},
-                             {"burning_fraction", r.burning_fraction},
-                             {"charred_fraction", r.charred_fraction}});
-        max_inverted = std::max(max_inverted, r.inverted_tets);
-        worst_stretch = std::max(worst_stretch, r.max_stretch);
-    }
-    const FrameRecord& last = result.frames.back();
-    const double steps = double(run.frames) * run.substeps;
-    json gpu_json = nullptr;
-    if (gpu_steps > 0)
-        gpu_json = {{"average", gpu_time_sum.average_ms / gpu_steps},
-                    {"deform", gpu_time_sum.deform_ms / gpu_steps},
-                    {"relax", gpu_time_sum.relax_ms / gpu_steps},
-                    {"apply", gpu_time_sum.apply_ms / gpu_steps},
-                    {"total", gpu_time_sum.total_ms / gpu_steps}};
-    json& sj = result.summary;
-    sj["simffd_version"] = version_string();
-    sj["scene"] = scene_to_json(scene);
-    sj["device"] = device;
-    sj["backend"] = run.backend;
-    sj["mesh"] = {{"vertices", nv},
-                  {"triangles", mesh.indices.size() / 3},
-                  {"source", scene.mesh.file.empty() ? "builtin" : scene.mesh.file}};
-    sj["lattice"] = {{"cells", {lattice.cells.x, lattice.cells.y, lattice.cells.z}},
-                     {"vertices", lattice.vertex_count()}};
-    sj["frames"] = run.frames;
-    sj["steps"] = steps;
-    sj["simulated_seconds"] = sim.time();
-    sj["timings_ms"] = {
-        {"total", total_ms},
-        {"burn", timers.burn},
-        {"deform", timers.deform},
-        {"render", timers.render},
-        {"readback", timers.readback},
-        {"verify_cpu", timers.verify},
-        {"png", timers.png},
-        {"meshes", timers.meshes},
-        {"gpu_per_step", gpu_json}};
-    sj["verify"] = {{"enabled", bool(gpu && cpu)},
-                    {"tolerance", run.verify_tolerance},
-                    {"max_error", (gpu && cpu) ? worst.to_json() : json(nullptr)},
-                    {"passed", verify_ok}};
-    sj["inverted_tets"] = {{"max", max_inverted}, {"final", last.inverted_tets}};
-    sj["worst_stretch"] = worst_stretch;
-    sj["validation_messages"] = validation_messages;
-    sj["final"] = {{"tip_angle_deg", last.tip_angle_deg},
-                   {"tip_lift", last.tip_lift},
-                   {"max_lift", last.max_lift},
-                   {"charred_fraction", last.charred_fraction}};
-    sj["per_frame"] = per_frame;
-    write_file_atomic((out / "summary.json").string(), sj.dump(2) + "\n");
-
-    if (!hooks.quiet) {
-        std::fprintf(stderr,
-                     "simffd: %d frames (%s, %s backend, %zu vertices) in %.2f s\n"
-                     "  per frame: burn %.1f ms, deform %.1f ms, render %.1f ms, png %.1f ms\n",
-                     run.frames, device.c_str(), run.backend.c_str(), nv, total_ms / 1000.0,
-                     timers.burn / run.frames, timers.deform / run.frames,
-                     timers.render / run.frames, timers.png / run.frames);
-        if (gpu_steps > 0)
-            std::fprintf(stderr,
-                         "  device per step: average %.3f, deform %.3f, relax %.3f, apply %.3f ms\n",
-                         gpu_time_sum.average_ms / gpu_steps, gpu_time_sum.deform_ms / gpu_steps,
-                         gpu_time_sum.relax_ms / gpu_steps, gpu_time_sum.apply_ms / gpu_steps);
-        std::fprintf(stderr, "  final tip angle %.1f deg, max lift %.3f, worst stretch %.3f, inverted tets %zu\n",
-                     last.tip_angle_deg, last.max_lift, worst_stretch, max_inverted);
-        if (gpu && cpu)
-            std::fprintf(stderr,
-                         "  verify (max rel. GPU-CPU error): faces %.2e drive %.2e state %.2e lattice %.2e "
-                         "relaxed %.2e positions %.2e normals %.2e -> %s (tolerance %.1e)\n",
-                         worst.face_values, worst.drive, worst.state, worst.lattice_deformed,
-                         worst.lattice_relaxed, worst.positions, worst.normals,
-                         verify_ok ? "ok" : "FAILED", run.verify_tolerance);
-        std::fprintf(stderr, "  output: %s\n", out.string().c_str());
-    }
-    result.exit_code = verify_ok ? 0 : 3;
+    if (!hooks.quiet) print_report(scene, result, totals, out_dir.final_dir().string());
+    result.exit_code = totals.verify_ok ? 0 : 3;
     return result;
 }
 

@@ -1,5 +1,7 @@
 // One `simffd run`: burn simulation → deformer (Vulkan or CPU) → renderer, frame by frame,
-// with the outputs of DIR (frames/, meshes/, summary.json, contact_sheet.png).
+// with the outputs of DIR (frames/, meshes/, summary.json, contact_sheet.png, animation.glb,
+// animation.mp4, per_frame.csv, plots.gp, plots.png), built aside and swapped in whole
+// (output_dir.hpp).
 #pragma once
 
 #include <functional>
@@ -27,12 +29,18 @@ StageErrors compare_stages(const StageData& gpu, const StageData& cpu);
 struct FrameRecord {
     int frame = 0;
     double time = 0;            // simulated seconds at the end of the frame
-    float tip_angle_deg = 0;    // match: free-end axis elevation (world z); sheet: 0
+    float tip_angle_deg = 0;    // match: angle of the free end's axis to its rest direction,
+                                //   > 0 toward +z; sheet: 0
     float tip_lift = 0;         // match: free-end centre, sheet: max corner, rise in z
     float max_lift = 0;         // max over vertices of z − z_rest
+    float max_displacement = 0; // max over vertices of |p − p_rest| / rest bbox diagonal
+    float mean_displacement = 0;// mean of the same
     float max_stretch = 1;      // worst spring L/L0 after relaxation
     std::size_t inverted_tets = 0;
     float max_temperature = 0, burning_fraction = 0, charred_fraction = 0;
+    // Largest move of a lattice vertex since the previous frame (frame 0: since rest),
+    // relative to the rest lattice's bbox diagonal (issue 13: how fast the lattice moves).
+    float lattice_change = 0;
 };
 
 struct RunResult {
@@ -48,8 +56,10 @@ struct RunHooks {
     bool quiet = false;                                  // no summary on stderr
 };
 
-// Runs the scene and writes its outputs under scene.run.out. Throws simffd::Error (or
-// simffd::vk::VulkanError) on failure, after removing nothing that was written.
+// Runs the scene and writes its outputs under scene.run.out as one set: built in a staging
+// directory beside it and swapped in when complete. Throws simffd::Error (or
+// simffd::vk::VulkanError) on failure, or when another run holds DIR's lock; then DIR
+// holds the earlier set, untouched.
 RunResult run_scene(const Scene& scene, const RunHooks& hooks = {});
 
 // The mesh of a scene: the built-in one or the file (normalised if asked).
