@@ -27,12 +27,25 @@ std::uint32_t export_color(std::uint32_t albedo, std::uint32_t emission, float b
     return out | (std::uint32_t(std::lround(a * 255.0f)) << 24);
 }
 
+std::vector<std::uint32_t> kept_triangles(std::span<const std::uint32_t> indices, std::span<const float> burnt) {
+    std::vector<std::uint32_t> kept;
+    kept.reserve(indices.size());
+    for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+        const std::uint32_t a = indices[t], b = indices[t + 1], c = indices[t + 2];
+        if (burnt[a] >= 0.5f && burnt[b] >= 0.5f && burnt[c] >= 0.5f) continue;
+        kept.insert(kept.end(), {a, b, c});
+    }
+    return kept;
+}
+
 AnimationExport::AnimationExport(std::span<const glm::vec3> rest, std::span<const glm::vec3> normals,
                                  std::span<const std::uint32_t> indices, int frames, double fps,
                                  std::size_t budget)
     : nv_(rest.size()), total_frames_(std::max(frames, 1)), fps_(fps), indices_(indices.begin(), indices.end()) {
     const std::size_t per_frame = std::max<std::size_t>(16 * nv_, 1);
-    const std::size_t fit = std::max<std::size_t>(budget / per_frame, 2);
+    // At most kMaxTargets targets: the weight animation has targets² floats, and viewers
+    // slow down with thousands of shape keys.
+    const std::size_t fit = std::clamp<std::size_t>(budget / per_frame, 2, kMaxTargets - 1);
     stride_ = std::max(1, int((std::size_t(total_frames_) + fit - 1) / fit));
     std::size_t stored = std::size_t((total_frames_ - 1) / stride_ + 1);
     if ((total_frames_ - 1) % stride_) ++stored;  // the last frame too

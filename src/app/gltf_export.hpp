@@ -17,7 +17,9 @@
 // base (28 bytes/vertex) and the indices, all held in memory until the file is written.
 // Frames are stored every `stride` frames (always the last), stride chosen so that the
 // targets fit `budget_bytes` (default 512 MiB: all frames of a 20k-vertex run up to ~1600
-// frames; ~33 frames of a 1M-vertex run). summary.json's "animation" says what was stored.
+// frames; ~33 frames of a 1M-vertex run) and number at most kMaxTargets (1000; the weight
+// animation holds targets² floats). summary.json's outputs["animation.glb"] says what was
+// stored (frames_stored, stride, bytes).
 #pragma once
 
 #include <cstddef>
@@ -34,6 +36,7 @@ namespace simffd::app {
 class AnimationExport {
 public:
     static constexpr std::size_t kDefaultBudget = std::size_t(512) << 20;
+    static constexpr std::size_t kMaxTargets = 1000;
 
     AnimationExport(std::span<const glm::vec3> rest_positions, std::span<const glm::vec3> rest_normals,
                     std::span<const std::uint32_t> indices, int frames, double fps = 24.0,
@@ -66,6 +69,10 @@ private:
     std::vector<std::size_t> offsets_;      // of each stored frame's target in bin_
     std::vector<unsigned char> bin_;        // per stored frame: 3·nv float deltas, 4·nv int8
 };
+
+// Triangles with all three vertices burnt away (≥ 0.5) are left out of exported meshes
+// (OBJ per frame); the vertex list stays whole so frames correspond vertex by vertex.
+std::vector<std::uint32_t> kept_triangles(std::span<const std::uint32_t> indices, std::span<const float> burnt);
 
 // RGBA8 of a colour pair as a viewer should show it: albedo + emission (clamped), alpha
 // 1 − burnt.

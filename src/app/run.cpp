@@ -90,18 +90,6 @@ std::string frame_name(int f, const char* ext) {
     return name;
 }
 
-// Triangles with all three vertices burnt away (≥ 0.5) are left out of exported meshes;
-// the vertex list stays whole so frames correspond vertex by vertex.
-std::vector<std::uint32_t> kept_triangles(std::span<const std::uint32_t> indices, std::span<const float> burnt) {
-    std::vector<std::uint32_t> kept;
-    kept.reserve(indices.size());
-    for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
-        const std::uint32_t a = indices[t], b = indices[t + 1], c = indices[t + 2];
-        if (burnt[a] >= 0.5f && burnt[b] >= 0.5f && burnt[c] >= 0.5f) continue;
-        kept.insert(kept.end(), {a, b, c});
-    }
-    return kept;
-}
 
 }  // namespace
 

@@ -3,8 +3,12 @@
 // backend agrees with Vulkan, and the renderer's one-submission path (deformer recorded into
 // the frame's command buffer) draws what step() + render() draws.
 #include <filesystem>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
+
+#include <glm/gtc/matrix_transform.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -12,7 +16,16 @@
 
 #include <simffd/vulkan.hpp>
 
+// The same configuration as gltf_export.cpp, which holds the implementation.
+#define TINYGLTF_NO_STB_IMAGE
+#define TINYGLTF_NO_STB_IMAGE_WRITE
+#define TINYGLTF_NO_EXTERNAL_IMAGE
+#include <tiny_gltf.h>
+
 #include "app_test_util.hpp"
+#include "gltf_export.hpp"
+#include "mesh_io.hpp"
+#include "progress.hpp"
 #include "renderer.hpp"
 #include "run.hpp"
 #include "scene.hpp"
@@ -179,6 +192,220 @@ TEST(AppGpu, RecordedIntoTheFrameMatchesStepThenRender) {
     std::size_t lit = 0;
     for (std::size_t i = 0; i < a.rgba.size(); i += 4) lit += a.rgba[i + 2] > 40;
     EXPECT_GT(lit, 50u);
+}
+
+
+bool have_program(const char* name) {
+    const std::string cmd = std::string("command -v ") + name + " >/dev/null 2>&1";
+    return std::system(cmd.c_str()) == 0;
+}
+
+// One float of an accessor of a loaded glTF (tightly packed views, as simffd writes them).
+template <class T>
+const T* accessor_data(const tinygltf::Model& m, int accessor) {
+    const tinygltf::Accessor& a = m.accessors.at(accessor);
+    const tinygltf::BufferView& v = m.bufferViews.at(a.bufferView);
+    return reinterpret_cast<const T*>(m.buffers.at(v.buffer).data.data() + v.byteOffset + a.byteOffset);
+}
+
+// animation.glb re-read with tinygltf: the whole mesh, one morph target per frame, a STEP
+// weight animation that shows target k alone at keyframe k, and base + target k equal to
+// the exported OBJ of frame k. Also the other outputs of a rendered run.
+TEST(AppGpu, AnimationGlbPlaysEveryFrameOfTheWholeMesh) {
+    SIMFFD_REQUIRE_VULKAN();
+    auto out = test::temp_dir("glb");
+    ASSERT_EQ(test::cli(small_run("match", out)), 0);
+    const json s = read_summary(out);
+    const std::size_t nv = s["mesh"]["vertices"], nt = s["mesh"]["triangles"];
+
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, (out / "animation.glb").string())) << err;
+    ASSERT_EQ(m.meshes.size(), 1u);
+    ASSERT_EQ(m.meshes[0].primitives.size(), 1u);
+    const tinygltf::Primitive& p = m.meshes[0].primitives[0];
+    EXPECT_EQ(m.accessors.at(p.attributes.at("POSITION")).count, nv);
+    EXPECT_EQ(m.accessors.at(p.attributes.at("COLOR_0")).count, nv);
+    EXPECT_EQ(m.accessors.at(p.indices).count, 3 * nt);
+    ASSERT_EQ(p.targets.size(), 24u);
+    ASSERT_EQ(m.animations.size(), 1u);
+    const tinygltf::AnimationSampler& sampler = m.animations[0].samplers.at(0);
+    EXPECT_EQ(sampler.interpolation, "STEP");
+    EXPECT_EQ(m.animations[0].channels.at(0).target_path, "weights");
+    ASSERT_EQ(m.accessors.at(sampler.input).count, 24u);
+    ASSERT_EQ(m.accessors.at(sampler.output).count, 24u * 24u);
+    const float* weights = accessor_data<float>(m, sampler.output);
+    for (std::size_t k = 0; k < 24; ++k)
+        for (std::size_t j = 0; j < 24; ++j) ASSERT_EQ(weights[k * 24 + j], j == k ? 1.0f : 0.0f) << k << " " << j;
+
+    const float* base = accessor_data<float>(m, p.attributes.at("POSITION"));
+    for (int f : {0, 12, 23}) {
+        SCOPED_TRACE(f);
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%04d.obj", f);
+        const auto obj = test::read_obj_positions(out / "meshes" / name);
+        ASSERT_EQ(obj.size(), nv);
+        const float* d = accessor_data<float>(m, p.targets[f].at("POSITION"));
+        float worst = 0;
+        for (std::size_t v = 0; v < nv; ++v)
+            for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(base[3 * v + c] + d[3 * v + c] - obj[v][c]));
+        EXPECT_LT(worst, 1e-4f);
+    }
+    // The burn shows in the colours: the last frame's differ from the first's.
+    const auto* cd = accessor_data<std::int8_t>(m, p.targets[23].at("COLOR_0"));
+    std::size_t changed = 0;
+    for (std::size_t i = 0; i < 4 * nv; ++i) changed += cd[i] != 0;
+    EXPECT_GT(changed, nv / 50);
+    EXPECT_EQ(s["outputs"]["animation.glb"]["frames_stored"], 24);
+
+    // per_frame.csv: a header and one row per frame; plots and video when the tools exist.
+    std::istringstream csv(test::read_text(out / "per_frame.csv"));
+    std::string line;
+    int rows = -1;
+    while (std::getline(csv, line)) ++rows;
+    EXPECT_EQ(rows, 24);
+    EXPECT_EQ(fs::exists(out / "plots.png"), have_program("gnuplot"));
+    EXPECT_EQ(fs::exists(out / "animation.mp4"), have_program("ffmpeg"));
+    EXPECT_EQ(s["outputs"]["plots.png"]["written"].get<bool>(), have_program("gnuplot"));
+    fs::remove_all(out);
+}
+
+// Without ffmpeg and gnuplot on PATH the run succeeds and says so on stderr and in summary.json.
+TEST(AppGpu, MissingVideoAndPlotToolsAreNotesNotFailures) {
+    SIMFFD_REQUIRE_VULKAN();
+    auto out = test::temp_dir("notools");
+    auto empty_bin = out / "bin";
+    fs::create_directories(empty_bin);
+    const std::string cmd = "PATH=" + empty_bin.string() + " " SIMFFD_CLI_PATH
+                            " run match --vertices 800 --frames 3 --width 64 --height 48 -q --out " +
+                            (out / "o").string() + " 2>" + (out / "err.txt").string();
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    const std::string err = test::read_text(out / "err.txt");
+    EXPECT_NE(err.find("note: no animation.mp4: the 'ffmpeg' program is not installed"), std::string::npos) << err;
+    EXPECT_NE(err.find("note: no plots.png: the 'gnuplot' program is not installed"), std::string::npos) << err;
+    const json s = read_summary(out / "o");
+    EXPECT_FALSE(s["outputs"]["animation.mp4"]["written"].get<bool>());
+    EXPECT_EQ(s["notes"].size(), 2u);
+    EXPECT_FALSE(fs::exists(out / "o" / "animation.mp4"));
+    EXPECT_TRUE(fs::exists(out / "o" / "plots.gp"));
+    fs::remove_all(out);
+}
+
+// A stick whose long axis is y (or z): the camera faces the bending plane and the tip angle
+// is measured from the rest pose (0 at frame 0, not 60° or 90°).
+TEST(AppGpu, CameraAndTipAngleFitAMeshLyingAnyWay) {
+    auto dir = test::temp_dir("axes");
+    Mesh m = make_matchstick(1200);
+    for (const auto& [name, rot] : {std::pair<std::string, glm::mat4>{"y", glm::rotate(glm::mat4(1.0f), glm::radians(90.0f), {0, 0, 1})},
+                                    {"z", glm::rotate(glm::mat4(1.0f), glm::radians(-90.0f), {0, 1, 0})}}) {
+        SCOPED_TRACE(name);
+        Mesh r = m;
+        for (auto& p : r.positions) p = glm::vec3(rot * glm::vec4(p, 1.0f));
+        for (auto& n : r.normals) n = glm::vec3(rot * glm::vec4(n, 0.0f));
+        const fs::path file = dir / (name + ".obj"), out = dir / ("out_" + name);
+        write_file_atomic(file.string(), obj_text(r.positions, r.normals, r.indices));
+        ASSERT_EQ(test::cli({"run", "--mesh", file.string(), "--model", "match", "--backend", "cpu", "--no-render",
+                             "--frames", "24", "--dt", "0.5", "-q", "--out", out.string()}),
+                  0);
+        const json s = read_summary(out);
+        EXPECT_LT(std::abs(s["per_frame"][0]["tip_angle_deg"].get<double>()), 1.0);
+        EXPECT_GT(s["final"]["tip_angle_deg"].get<double>(), 2.0);
+        EXPECT_GT(s["final"]["max_displacement"].get<double>(), 1e-3);
+        EXPECT_LT(s["final"]["max_displacement"].get<double>(), 1.0);
+        if (name == "y") EXPECT_NEAR(s["camera"]["azimuth_deg"].get<double>(), 0.0, 1.0);  // from +x
+        double change = 0;
+        for (auto& f : s["per_frame"]) change = std::max(change, f["lattice_change"].get<double>());
+        EXPECT_GT(change, 0.0);
+        EXPECT_LT(change, 0.2);
+    }
+    fs::remove_all(dir);
+}
+
+// Holes: burnt ≥ 0.5 is discarded (nothing drawn when all is burnt), the edge follows the
+// interpolated iso-line (about half the stick drawn for a 0→1 ramp along it, though its
+// triangles are long), and a glowing rim lies just inside it.
+TEST(AppGpu, RendererCutsHolesWhereBurntAway) {
+    SIMFFD_REQUIRE_VULKAN();
+    auto ctx = vk::Context::create_headless();
+    const Mesh m = make_matchstick(400);
+    Renderer r(ctx, 320, 96, m.indices, m.positions.size());
+    r.set_camera(look_at_sphere({2.5f, 0.0f, 0.0f}, 1.0f, -90.0f, 10.0f, 35.0f, 320.0f / 96.0f));
+    auto v = r.vertices();
+    for (std::size_t i = 0; i < m.positions.size(); ++i)
+        for (int c = 0; c < 3; ++c) v[6 * i + c] = m.positions[i][c], v[6 * i + 3 + c] = m.normals[i][c];
+    for (auto& c : r.colors()) c = VertexColor{0xff808080u, 0xff000000u};
+    int dumped = 0;  // SIMFFD_TEST_DUMP=DIR writes the three pictures there
+    auto draw = [&](auto burnt_of) {
+        auto b = r.burnt();
+        for (std::size_t i = 0; i < m.positions.size(); ++i) b[i] = burnt_of(m.positions[i]);
+        Image im;
+        r.render(nullptr, im);
+        if (const char* dump = std::getenv("SIMFFD_TEST_DUMP")) write_png(std::string(dump) + "/holes_" + std::to_string(++dumped) + ".png", im);
+        std::size_t lit = 0, orange = 0;
+        for (std::size_t i = 0; i < im.rgba.size(); i += 4) {
+            lit += im.rgba[i] > 40 || im.rgba[i + 1] > 40;
+            orange += im.rgba[i] > 200 && im.rgba[i + 2] < 90;
+        }
+        return std::pair{lit, orange};
+    };
+    const auto [whole, whole_orange] = draw([](glm::vec3) { return 0.0f; });
+    const auto [none, none_orange] = draw([](glm::vec3) { return 1.0f; });
+    const auto [half, half_orange] = draw([](glm::vec3 p) { return std::clamp(p.x / 5.0f, 0.0f, 1.0f); });
+    EXPECT_GT(whole, 500u);
+    EXPECT_EQ(whole_orange, 0u);
+    EXPECT_EQ(none, 0u);
+    EXPECT_GT(half, whole * 35 / 100);
+    EXPECT_LT(half, whole * 65 / 100);
+    EXPECT_GT(half_orange, 10u) << "no glowing rim inside the hole's edge";
+}
+
+TEST(AppExport, TrianglesBurntAwayAreLeftOutOfExportedMeshes) {
+    const std::vector<std::uint32_t> idx = {0, 1, 2, 1, 2, 3, 2, 3, 4};
+    const std::vector<float> burnt = {0.0f, 0.6f, 0.9f, 1.0f, 0.5f};
+    EXPECT_EQ(kept_triangles(idx, burnt), (std::vector<std::uint32_t>{0, 1, 2}));
+    EXPECT_EQ(kept_triangles(idx, std::vector<float>(5, 0.49f)), idx);
+}
+
+TEST(AppExport, AnimationFramesAreBoundedByTheMemoryBudget) {
+    const Mesh m = make_matchstick(1000);
+    const std::size_t nv = m.positions.size();
+    // A budget of 10 frames' targets over 95 frames: every 10th frame and the last.
+    AnimationExport a(m.positions, m.normals, m.indices, 95, 24.0, 10 * 16 * nv);
+    std::vector<std::uint32_t> colors(nv, 0xff808080u);
+    int stored = 0;
+    for (int f = 0; f < 95; ++f)
+        if (a.wants(f)) a.add_frame(f, m.positions, colors, {}), ++stored;
+    EXPECT_EQ(a.stride(), 10);
+    EXPECT_EQ(stored, 11);
+    EXPECT_TRUE(a.wants(94));
+    EXPECT_LE(a.bytes(), 11 * 16 * nv + 28 * nv + 4 * m.indices.size() + 11 * 4 + 11 * 11 * 4);
+}
+
+TEST(AppProgress, PlainLinesEveryTenPercentOffATerminalAndAnEtaOnOne) {
+    for (bool terminal : {false, true}) {
+        std::FILE* f = std::tmpfile();
+        ASSERT_NE(f, nullptr);
+        {
+            Progress p(true, terminal, f);
+            for (int i = 1; i <= 40; ++i) p(i, 40);
+        }
+        std::rewind(f);
+        std::string text;
+        for (int c; (c = std::fgetc(f)) != EOF;) text.push_back(char(c));
+        std::fclose(f);
+        const auto lines = std::count(text.begin(), text.end(), '\n');
+        if (terminal) {
+            EXPECT_EQ(lines, 1);
+            EXPECT_EQ(std::count(text.begin(), text.end(), '\r'), 40);
+        } else {
+            EXPECT_EQ(lines, 10) << text;
+            EXPECT_NE(text.find("simffd: 4/40 frames (10%)"), std::string::npos) << text;
+            EXPECT_NE(text.find("simffd: 40/40 frames (100%)"), std::string::npos) << text;
+        }
+        EXPECT_NE(text.find("ETA"), std::string::npos);
+    }
+    EXPECT_EQ(Progress::duration(75), "1 min 15 s");
 }
 
 }  // namespace
