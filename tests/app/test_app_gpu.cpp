@@ -408,4 +408,47 @@ TEST(AppProgress, PlainLinesEveryTenPercentOffATerminalAndAnEtaOnOne) {
     EXPECT_EQ(Progress::duration(75), "1 min 15 s");
 }
 
+// Blender's glTF importer reads animation.glb whole: every vertex, a shape key per frame
+// and a weight keyframe per frame, and the evaluated mesh moves. Skipped without the
+// `blender` program (optional: Debian's blender package is large and not in install-deps).
+TEST(AppExport, BlenderImportsTheAnimation) {
+    if (!have_program("blender")) GTEST_SKIP() << "no blender";
+    auto dir = test::temp_dir("blender");
+    ASSERT_EQ(test::cli({"run", "match", "--backend", "cpu", "--no-render", "--vertices", "800", "--frames", "6",
+                         "--dt", "1", "-q", "--out", (dir / "out").string()}),
+              0);
+    const json s = read_summary(dir / "out");
+    const fs::path script = dir / "check.py", log = dir / "log.txt";
+    write_file_atomic(script.string(), R"(import sys
+import numpy
+numpy.bool = bool  # Debian 12: numpy 1.24 dropped the alias Blender 3.4's importer uses
+import bpy
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.import_scene.gltf(filepath=sys.argv[sys.argv.index("--") + 1])
+o = [o for o in bpy.data.objects if o.type == 'MESH'][0]
+keys = o.data.shape_keys
+act = keys.animation_data.action
+print("RESULT", len(o.data.vertices), len(keys.key_blocks), len(act.fcurves[0].keyframe_points))
+bpy.context.scene.frame_set(5)
+ev = o.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
+print("MOVED", max((ev.vertices[i].co - o.data.vertices[i].co).length for i in range(len(ev.vertices))))
+)");
+    const std::string cmd = "blender -b --python " + script.string() + " -- " + (dir / "out" / "animation.glb").string() +
+                            " >" + log.string() + " 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << test::read_text(log);
+    const std::string text = test::read_text(log);
+    std::size_t vertices = 0, keys = 0, keyframes = 0;
+    double moved = 0;
+    const auto r = text.find("RESULT "), m = text.find("MOVED ");
+    ASSERT_NE(r, std::string::npos) << text;
+    ASSERT_NE(m, std::string::npos) << text;
+    std::istringstream(text.substr(r + 7)) >> vertices >> keys >> keyframes;
+    std::istringstream(text.substr(m + 6)) >> moved;
+    EXPECT_EQ(vertices, s["mesh"]["vertices"].get<std::size_t>());
+    EXPECT_EQ(keys, 7u);  // the basis and one per frame
+    EXPECT_EQ(keyframes, 6u);
+    EXPECT_GT(moved, 1e-3);
+    fs::remove_all(dir);
+}
+
 }  // namespace
