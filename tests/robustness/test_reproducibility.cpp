@@ -72,7 +72,9 @@ TEST(Reproducibility, CpuPipelineBitIdenticalAcrossRunsAndThreadCounts) {
         ASSERT_TRUE(r.exited_with(0)) << describe(r);
         outputs.push_back(collect(out));
     }
-    ASSERT_EQ(outputs[0].files.size(), 6u);
+    // 6 meshes, animation.glb, per_frame.csv, plots.gp (and plots.png with gnuplot).
+    ASSERT_EQ(outputs[0].files.count("meshes/frame_0005.obj"), 1u);
+    ASSERT_EQ(outputs[0].files.count("animation.glb"), 1u);
     EXPECT_NE(outputs[0].files.at("meshes/frame_0000.obj"), outputs[0].files.at("meshes/frame_0005.obj"))
         << "premise: the sheet moves";
     for (std::size_t i = 1; i < outputs.size(); ++i)
