@@ -134,318 +134,365 @@ Mesh scene_mesh(const Scene& s) {
     return mesh;
 }
 
-RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
-    validate_scene(scene);
-    const RunSettings& run = scene.run;
-    const auto t_start = Clock::now();
-    RunTotals totals;
-    Timers& timers = totals.timers;
+namespace {
 
-    // The output set is built aside and swapped in at the end; the lock makes a second run
-    // on the same DIR fail now, before any work.
-    OutputDir out_dir(run.out);
-    const fs::path out = out_dir.staging();
+// One run, by job: the constructor loads the inputs and sets up the devices, step_frame()
+// advances burn + deformer by one frame (with verification), record_frame() measures and
+// writes the frame, finish() writes the rest of the set and the summary and swaps it in.
+class SceneRun {
+public:
+    SceneRun(const Scene& scene, const RunHooks& hooks);
+    void step_frame();
+    void record_frame(int f);
+    RunResult finish();
 
-    // ---- inputs -------------------------------------------------------------------------
-    const Mesh mesh = scene_mesh(scene);
-    const MeshView view = mesh.view();
-    validate_mesh(view);
-    const std::size_t nv = mesh.positions.size();
+private:
+    void load_inputs();
+    void make_devices();
+    void plan_outputs();
+    void accumulate(const vk::StageTimings& t);
 
-    DeformerSettings settings = scene.deformer;
-    settings.model = scene.model;
-    validate_settings(settings);
-    const glm::mat4& to_world = settings.object_to_world;
+    const Scene& scene_;
+    const RunSettings& run_;
+    const RunHooks& hooks_;
+    const Clock::time_point t_start_ = Clock::now();
+    RunTotals totals_;
+    Timers& timers_ = totals_.timers;
+    // Locked and staged before any work: a second run on the same DIR fails at once.
+    OutputDir out_dir_;
+    const fs::path out_ = out_dir_.staging();
 
-    std::vector<glm::vec3> world(nv), world_rest(nv), world_normals(nv), rest_normals(nv);
-    const glm::mat3 normal_matrix = glm::transpose(glm::inverse(glm::mat3(to_world)));
-    Bounds bounds;
-    for (std::size_t v = 0; v < nv; ++v) {
-        world_rest[v] = transform_point(to_world, mesh.positions[v]);
-        if (v < mesh.normals.size()) {
-            const glm::vec3 n = normal_matrix * mesh.normals[v];
-            rest_normals[v] = glm::length(n) > 0.0f ? glm::normalize(n) : n;
-        }
-        bounds.add(world_rest[v]);
-    }
-    world = world_rest;
-
-    burn::Ignition ignition = scene.ignition.ignition;
-    if (scene.ignition.auto_point)
-        ignition.point = transform_point(
-            to_world, scene.model == Model::match ? burn::match_ignition_point(view)
-                                                  : burn::sheet_ignition_point(view));
-    burn::BurnSim sim(view, scene.burn, ignition, run.seed);
+    // Inputs.
+    Mesh mesh_;
+    std::size_t nv_ = 0;
+    DeformerSettings settings_;
+    std::vector<glm::vec3> world_, world_rest_, world_normals_, rest_normals_, base_;
+    Bounds bounds_;
+    std::unique_ptr<burn::BurnSim> sim_;
     // How burnt away each vertex is, 0 intact … 1 gone: holes in the renderer and the
     // exported meshes. TODO(lead, issue 13.3): fill from BurnSim::burnt_away() once the burn
-    // branch is merged — see the line marked BURNT_AWAY in the loop. Until then all 0.
-    std::vector<float> burnt(nv, 0.0f);
+    // branch is merged — see the line marked BURNT_AWAY in step_frame(). Until then all 0.
+    std::vector<float> burnt_;
+
+    // Devices.
+    std::shared_ptr<vk::Context> context_;
+    std::size_t validation_messages_ = 0;
+    std::unique_ptr<vk::VulkanDeformer> gpu_;
+    std::unique_ptr<CpuDeformer> cpu_;
+    const Deformer* primary_ = nullptr;
+    std::unique_ptr<FrameMetrics> metrics_;
+    std::unique_ptr<Renderer> renderer_;
+    StageData gpu_stages_;
+
+    // Outputs.
+    static constexpr double kFps = 24.0;  // playback rate of animation.glb and animation.mp4
+    std::vector<int> contact_indices_;
+    std::vector<Image> thumbnails_;
+    std::unique_ptr<AnimationExport> animation_;
+    std::vector<VertexColor> colors_;
+    std::vector<std::uint32_t> export_colors_;
+    Image frame_image_;
+    RunResult result_;
+};
+
+SceneRun::SceneRun(const Scene& scene, const RunHooks& hooks)
+    : scene_(scene), run_(scene.run), hooks_(hooks), out_dir_(scene.run.out) {
+    load_inputs();
+    make_devices();
+    plan_outputs();
+}
+
+void SceneRun::load_inputs() {
+    mesh_ = scene_mesh(scene_);
+    const MeshView view = mesh_.view();
+    validate_mesh(view);
+    nv_ = mesh_.positions.size();
+
+    settings_ = scene_.deformer;
+    settings_.model = scene_.model;
+    validate_settings(settings_);
+    const glm::mat4& to_world = settings_.object_to_world;
+
+    world_rest_.resize(nv_);
+    rest_normals_.assign(nv_, glm::vec3(0.0f));
+    world_normals_.resize(nv_);
+    const glm::mat3 normal_matrix = glm::transpose(glm::inverse(glm::mat3(to_world)));
+    for (std::size_t v = 0; v < nv_; ++v) {
+        world_rest_[v] = transform_point(to_world, mesh_.positions[v]);
+        if (v < mesh_.normals.size()) {
+            const glm::vec3 n = normal_matrix * mesh_.normals[v];
+            rest_normals_[v] = glm::length(n) > 0.0f ? glm::normalize(n) : n;
+        }
+        bounds_.add(world_rest_[v]);
+    }
+    world_ = world_rest_;
+
+    burn::Ignition ignition = scene_.ignition.ignition;
+    if (scene_.ignition.auto_point)
+        ignition.point = transform_point(to_world, scene_.model == Model::match ? burn::match_ignition_point(view)
+                                                                                : burn::sheet_ignition_point(view));
+    sim_ = std::make_unique<burn::BurnSim>(view, scene_.burn, ignition, run_.seed);
+    burnt_.assign(nv_, 0.0f);
 
     // Base colours: wood with a red head on the built-in match, paper on the sheet.
-    std::vector<glm::vec3> base(nv);
-    {
-        Bounds rb;
-        for (auto& p : mesh.positions) rb.add(p);
-        const bool builtin_match = scene.model == Model::match && scene.mesh.file.empty();
-        for (std::size_t v = 0; v < nv; ++v) {
-            if (scene.model == Model::sheet)
-                base[v] = {0.93f, 0.91f, 0.85f};
-            else if (builtin_match && mesh.positions[v].x > rb.lo.x + 0.88f * (rb.hi.x - rb.lo.x))
-                base[v] = {0.55f, 0.09f, 0.07f};
-            else
-                base[v] = {0.82f, 0.64f, 0.40f};
-        }
+    base_.resize(nv_);
+    Bounds rb;
+    for (auto& p : mesh_.positions) rb.add(p);
+    const bool builtin_match = scene_.model == Model::match && scene_.mesh.file.empty();
+    for (std::size_t v = 0; v < nv_; ++v) {
+        if (scene_.model == Model::sheet)
+            base_[v] = {0.93f, 0.91f, 0.85f};
+        else if (builtin_match && mesh_.positions[v].x > rb.lo.x + 0.88f * (rb.hi.x - rb.lo.x))
+            base_[v] = {0.55f, 0.09f, 0.07f};
+        else
+            base_[v] = {0.82f, 0.64f, 0.40f};
     }
+}
 
-    // ---- devices ------------------------------------------------------------------------
-    const bool use_vulkan = run.backend == "vulkan";
-    std::shared_ptr<vk::Context> context;
-    std::size_t validation_messages = 0;
-    if (use_vulkan || run.render) {
+void SceneRun::make_devices() {
+    const bool use_vulkan = run_.backend == "vulkan";
+    if (use_vulkan || run_.render) {
         vk::ContextOptions options;
         const char* env = std::getenv("SIMFFD_VALIDATION");
         options.validation = env && std::string(env) == "1";
-        options.on_validation_message = [&validation_messages](const std::string& m) {
-            ++validation_messages;
+        options.on_validation_message = [this](const std::string& m) {
+            ++validation_messages_;
             std::fprintf(stderr, "simffd: validation: %s\n", m.c_str());
         };
-        context = vk::Context::create_headless(options);
+        context_ = vk::Context::create_headless(options);
     }
-    totals.device = context ? context->device_name() : "none (CPU only)";
+    totals_.device = context_ ? context_->device_name() : "none (CPU only)";
 
-    std::unique_ptr<vk::VulkanDeformer> gpu;
-    std::unique_ptr<CpuDeformer> cpu;
-    if (use_vulkan) gpu = std::make_unique<vk::VulkanDeformer>(context, view, settings);
-    if (!use_vulkan || run.verify) cpu = std::make_unique<CpuDeformer>(view, settings);
-    const Deformer& primary = gpu ? static_cast<const Deformer&>(*gpu) : *cpu;
-    const Lattice& lattice = primary.binding().lattice;
-    FrameMetrics metrics(scene.model, lattice, primary.binding().rest_lattice, to_world, world_rest,
-                         settings.match.anchor == Anchor::end);
+    const MeshView view = mesh_.view();
+    if (use_vulkan) gpu_ = std::make_unique<vk::VulkanDeformer>(context_, view, settings_);
+    if (!use_vulkan || run_.verify) cpu_ = std::make_unique<CpuDeformer>(view, settings_);
+    primary_ = gpu_ ? static_cast<const Deformer*>(gpu_.get()) : cpu_.get();
+    metrics_ = std::make_unique<FrameMetrics>(scene_.model, primary_->binding().lattice,
+                                              primary_->binding().rest_lattice, settings_.object_to_world,
+                                              world_rest_, settings_.match.anchor == Anchor::end);
 
     // The camera's azimuth is measured from the mesh's main axis (FrameMetrics::heading_deg),
     // so the match's bending plane faces the camera however the mesh lies.
-    const CameraSettings& cam = scene.camera;
-    totals.camera_azimuth_deg = cam.azimuth_deg + metrics.heading_deg();
-    std::unique_ptr<Renderer> renderer;
-    if (run.render) {
-        renderer = std::make_unique<Renderer>(context, run.width, run.height,
-                                              std::span<const std::uint32_t>(mesh.indices), nv);
-        const glm::vec3 center = 0.5f * (bounds.lo + bounds.hi);
-        const float radius = std::max(0.5f * glm::length(bounds.hi - bounds.lo), 1e-6f) * cam.margin;
-        renderer->set_camera(look_at_sphere(center + cam.target_offset * radius, radius, totals.camera_azimuth_deg,
-                                            cam.elevation_deg, cam.fov_deg, float(run.width) / float(run.height)));
-        if (gpu) gpu->set_output(renderer->vertex_target());
-    }
+    const CameraSettings& cam = scene_.camera;
+    totals_.camera_azimuth_deg = cam.azimuth_deg + metrics_->heading_deg();
+    if (!run_.render) return;
+    renderer_ = std::make_unique<Renderer>(context_, run_.width, run_.height,
+                                           std::span<const std::uint32_t>(mesh_.indices), nv_);
+    const glm::vec3 center = 0.5f * (bounds_.lo + bounds_.hi);
+    const float radius = std::max(0.5f * glm::length(bounds_.hi - bounds_.lo), 1e-6f) * cam.margin;
+    renderer_->set_camera(look_at_sphere(center + cam.target_offset * radius, radius, totals_.camera_azimuth_deg,
+                                         cam.elevation_deg, cam.fov_deg, float(run_.width) / float(run_.height)));
+    if (gpu_) gpu_->set_output(renderer_->vertex_target());
+}
 
-    // ---- outputs ------------------------------------------------------------------------
+void SceneRun::plan_outputs() {
     auto make_dir = [&](const fs::path& p) {
         std::error_code ec;
         fs::create_directories(p, ec);
         if (ec) throw Error("cannot create '" + p.string() + "': " + ec.message());
     };
-    if (run.render) make_dir(out / "frames");
-    if (run.export_meshes) make_dir(out / "meshes");
-    std::vector<int> contact_indices;
-    {
-        int n = std::min(run.contact_frames, run.frames);
-        for (int i = 0; i < n; ++i)
-            contact_indices.push_back(n == 1 ? run.frames - 1
-                                             : int(std::lround(double(i) * (run.frames - 1) / (n - 1))));
-        contact_indices.erase(std::unique(contact_indices.begin(), contact_indices.end()),
-                              contact_indices.end());
-    }
-    std::vector<Image> thumbnails;
-    constexpr double kFps = 24.0;  // playback rate of animation.glb and animation.mp4
-    AnimationExport animation(world_rest, rest_normals, mesh.indices, run.frames, kFps);
-    std::vector<VertexColor> colors(nv);
-    std::vector<std::uint32_t> export_colors(nv);
+    if (run_.render) make_dir(out_ / "frames");
+    if (run_.export_meshes) make_dir(out_ / "meshes");
+    const int n = std::min(run_.contact_frames, run_.frames);
+    for (int i = 0; i < n; ++i)
+        contact_indices_.push_back(n == 1 ? run_.frames - 1 : int(std::lround(double(i) * (run_.frames - 1) / (n - 1))));
+    contact_indices_.erase(std::unique(contact_indices_.begin(), contact_indices_.end()), contact_indices_.end());
+    animation_ = std::make_unique<AnimationExport>(world_rest_, rest_normals_, mesh_.indices, run_.frames, kFps);
+    colors_.resize(nv_);
+    export_colors_.resize(nv_);
+    result_.device = totals_.device;
+}
 
-    // ---- the loop -----------------------------------------------------------------------
-    RunResult result;
-    result.device = totals.device;
-    StageData gpu_stages;
-    StageErrors& worst = totals.worst;
-    const float h = run.dt / float(run.substeps);
-    Image frame_image;
+void SceneRun::accumulate(const vk::StageTimings& gt) {
+    vk::StageTimings& sum = totals_.gpu_sum;
+    sum.average_ms += gt.average_ms;
+    sum.deform_ms += gt.deform_ms;
+    sum.relax_ms += gt.relax_ms;
+    sum.apply_ms += gt.apply_ms;
+    sum.total_ms += gt.total_ms;
+    ++totals_.gpu_steps;
+}
 
-    auto read_gpu_vertices = [&] {
-        std::span<const float> v = renderer->vertices();
-        for (std::size_t i = 0; i < nv; ++i) {
-            world[i] = {v[6 * i], v[6 * i + 1], v[6 * i + 2]};
-            world_normals[i] = {v[6 * i + 3], v[6 * i + 4], v[6 * i + 5]};
+void SceneRun::step_frame() {
+    const float h = run_.dt / float(run_.substeps);
+    StageErrors& worst = totals_.worst;
+    for (int s = 0; s < run_.substeps; ++s) {
+        const bool last_substep = s == run_.substeps - 1;
+        auto t = Clock::now();
+        sim_->step(world_, h);
+        timers_.burn += ms_since(t);
+        const FieldsView fields = sim_->fields();
+
+        // The deformer moves the mesh; with a renderer, the Vulkan backend's apply stage
+        // writes straight into the renderer's vertex buffer.
+        t = Clock::now();
+        if (gpu_) {
+            gpu_->step(fields, h);
+            accumulate(gpu_->timings());
+        } else {
+            cpu_->step(fields, h);
         }
-    };
+        timers_.deform += ms_since(t);
 
-    for (int f = 0; f < run.frames; ++f) {
-        for (int s = 0; s < run.substeps; ++s) {
-            const bool last_substep = s == run.substeps - 1;
-            auto t = Clock::now();
-            sim.step(world, h);
-            timers.burn += ms_since(t);
-            const FieldsView fields = sim.fields();
+        // Deformed world positions for the next burn step (paper §6 coupling).
+        t = Clock::now();
+        if (gpu_ && (cpu_ || last_substep || !renderer_)) gpu_->read_stages(gpu_stages_);
+        if (gpu_ && renderer_) {
+            std::span<const float> v = renderer_->vertices();
+            for (std::size_t i = 0; i < nv_; ++i) {
+                world_[i] = {v[6 * i], v[6 * i + 1], v[6 * i + 2]};
+                world_normals_[i] = {v[6 * i + 3], v[6 * i + 4], v[6 * i + 5]};
+            }
+        } else {
+            const StageData& st = gpu_ ? gpu_stages_ : cpu_->stages();
+            world_ = st.positions;
+            world_normals_ = st.normals;
+        }
+        timers_.readback += ms_since(t);
 
-            // The deformer moves the mesh; with a renderer, the Vulkan backend's apply stage
-            // writes straight into the renderer's vertex buffer.
+        if (gpu_ && cpu_) {
             t = Clock::now();
-            if (gpu) {
-                gpu->step(fields, h);
-                const vk::StageTimings gt = gpu->timings();
-                totals.gpu_sum.average_ms += gt.average_ms;
-                totals.gpu_sum.deform_ms += gt.deform_ms;
-                totals.gpu_sum.relax_ms += gt.relax_ms;
-                totals.gpu_sum.apply_ms += gt.apply_ms;
-                totals.gpu_sum.total_ms += gt.total_ms;
-                ++totals.gpu_steps;
-            } else {
-                cpu->step(fields, h);
-            }
-            timers.deform += ms_since(t);
-
-            // Deformed world positions for the next burn step (paper §6 coupling).
-            t = Clock::now();
-            if (gpu && (cpu || last_substep || !renderer)) gpu->read_stages(gpu_stages);
-            if (gpu && renderer) {
-                read_gpu_vertices();
-            } else {
-                const StageData& st = gpu ? gpu_stages : cpu->stages();
-                world = st.positions;
-                world_normals = st.normals;
-            }
-            timers.readback += ms_since(t);
-
-            if (gpu && cpu) {
-                t = Clock::now();
-                cpu->step(fields, h);
-                StageErrors e = compare_stages(gpu_stages, cpu->stages());
-                worst.face_values = std::max(worst.face_values, e.face_values);
-                worst.drive = std::max(worst.drive, e.drive);
-                worst.state = std::max(worst.state, e.state);
-                worst.lattice_deformed = std::max(worst.lattice_deformed, e.lattice_deformed);
-                worst.lattice_relaxed = std::max(worst.lattice_relaxed, e.lattice_relaxed);
-                worst.positions = std::max(worst.positions, e.positions);
-                worst.normals = std::max(worst.normals, e.normals);
-                timers.verify += ms_since(t);
-            }
+            cpu_->step(fields, h);
+            const StageErrors e = compare_stages(gpu_stages_, cpu_->stages());
+            worst.face_values = std::max(worst.face_values, e.face_values);
+            worst.drive = std::max(worst.drive, e.drive);
+            worst.state = std::max(worst.state, e.state);
+            worst.lattice_deformed = std::max(worst.lattice_deformed, e.lattice_deformed);
+            worst.lattice_relaxed = std::max(worst.lattice_relaxed, e.lattice_relaxed);
+            worst.positions = std::max(worst.positions, e.positions);
+            worst.normals = std::max(worst.normals, e.normals);
+            timers_.verify += ms_since(t);
         }
-        // BURNT_AWAY: std::copy(sim.burnt_away().begin(), sim.burnt_away().end(), burnt.begin());
-
-        for (std::size_t i = 0; i < nv; ++i)
-            colors[i] = burn_color(base[i], sim.temperature()[i], sim.fuel()[i], scene.burn.initial_fuel,
-                                   sim.charred()[i] != 0, sim.pyrolysis_rate()[i]);
-        if (renderer) {
-            auto t = Clock::now();
-            if (!gpu) {  // CPU backend: upload its positions to the same vertex buffer
-                std::span<float> v = renderer->vertices();
-                for (std::size_t i = 0; i < nv; ++i) {
-                    v[6 * i] = world[i].x, v[6 * i + 1] = world[i].y, v[6 * i + 2] = world[i].z;
-                    v[6 * i + 3] = world_normals[i].x, v[6 * i + 4] = world_normals[i].y;
-                    v[6 * i + 5] = world_normals[i].z;
-                }
-            }
-            std::copy(colors.begin(), colors.end(), renderer->colors().begin());
-            std::copy(burnt.begin(), burnt.end(), renderer->burnt().begin());
-            renderer->render(nullptr, frame_image);
-            timers.render += ms_since(t);
-        }
-
-        // ---- per-frame metrics and files ----
-        const StageData& st = gpu ? gpu_stages : cpu->stages();
-        const StepStats stats = primary.stats();
-        FrameRecord rec;
-        rec.frame = f;
-        rec.time = sim.time();
-        rec.max_stretch = stats.max_stretch_after;
-        rec.inverted_tets = stats.inverted_tets;
-        rec.max_temperature = sim.stats().max_temperature;
-        rec.burning_fraction = sim.stats().burning_fraction;
-        rec.charred_fraction = sim.stats().charred_fraction;
-        metrics.measure(world, st.lattice_relaxed, rec);
-        result.frames.push_back(rec);
-
-        if (renderer) {
-            auto t = Clock::now();
-            write_png((out / "frames" / frame_name(f, "png")).string(), frame_image);
-            if (std::find(contact_indices.begin(), contact_indices.end(), f) != contact_indices.end()) {
-                thumbnails.push_back(downsample2(frame_image));
-                char text[64];
-                std::snprintf(text, sizeof text, "frame %d  t = %.2f s", f, rec.time);
-                label(thumbnails.back(), text, thumbnails.back().width >= 200 ? 2 : 1);
-            }
-            timers.png += ms_since(t);
-        }
-        if (run.export_meshes) {
-            auto t = Clock::now();
-            write_file_atomic((out / "meshes" / frame_name(f, "obj")).string(),
-                              obj_text(world, world_normals, kept_triangles(mesh.indices, burnt)));
-            timers.meshes += ms_since(t);
-        }
-        if (animation.wants(f)) {
-            auto t = Clock::now();
-            for (std::size_t i = 0; i < nv; ++i)
-                export_colors[i] = export_color(colors[i].albedo, colors[i].emission, burnt[i]);
-            animation.add_frame(f, world, export_colors, burnt);
-            timers.animation += ms_since(t);
-        }
-        if (hooks.progress) hooks.progress(f + 1, run.frames);
     }
+    // BURNT_AWAY: std::copy(sim_->burnt_away().begin(), sim_->burnt_away().end(), burnt_.begin());
 
-    // ---- the rest of the set ------------------------------------------------------------
+    const burn::BurnSim& sim = *sim_;
+    for (std::size_t i = 0; i < nv_; ++i)
+        colors_[i] = burn_color(base_[i], sim.temperature()[i], sim.fuel()[i], scene_.burn.initial_fuel,
+                                sim.charred()[i] != 0, sim.pyrolysis_rate()[i]);
+    if (!renderer_) return;
+    auto t = Clock::now();
+    if (!gpu_) {  // CPU backend: upload its positions to the same vertex buffer
+        std::span<float> v = renderer_->vertices();
+        for (std::size_t i = 0; i < nv_; ++i)
+            for (int c = 0; c < 3; ++c) v[6 * i + c] = world_[i][c], v[6 * i + 3 + c] = world_normals_[i][c];
+    }
+    std::copy(colors_.begin(), colors_.end(), renderer_->colors().begin());
+    std::copy(burnt_.begin(), burnt_.end(), renderer_->burnt().begin());
+    renderer_->render(nullptr, frame_image_);
+    timers_.render += ms_since(t);
+}
+
+void SceneRun::record_frame(int f) {
+    const StageData& st = gpu_ ? gpu_stages_ : cpu_->stages();
+    const StepStats stats = primary_->stats();
+    FrameRecord rec;
+    rec.frame = f;
+    rec.time = sim_->time();
+    rec.max_stretch = stats.max_stretch_after;
+    rec.inverted_tets = stats.inverted_tets;
+    rec.max_temperature = sim_->stats().max_temperature;
+    rec.burning_fraction = sim_->stats().burning_fraction;
+    rec.charred_fraction = sim_->stats().charred_fraction;
+    metrics_->measure(world_, st.lattice_relaxed, rec);
+    result_.frames.push_back(rec);
+
+    if (renderer_) {
+        auto t = Clock::now();
+        write_png((out_ / "frames" / frame_name(f, "png")).string(), frame_image_);
+        if (std::find(contact_indices_.begin(), contact_indices_.end(), f) != contact_indices_.end()) {
+            thumbnails_.push_back(downsample2(frame_image_));
+            char text[64];
+            std::snprintf(text, sizeof text, "frame %d  t = %.2f s", f, rec.time);
+            label(thumbnails_.back(), text, thumbnails_.back().width >= 200 ? 2 : 1);
+        }
+        timers_.png += ms_since(t);
+    }
+    if (run_.export_meshes) {
+        auto t = Clock::now();
+        write_file_atomic((out_ / "meshes" / frame_name(f, "obj")).string(),
+                          obj_text(world_, world_normals_, kept_triangles(mesh_.indices, burnt_)));
+        timers_.meshes += ms_since(t);
+    }
+    if (animation_->wants(f)) {
+        auto t = Clock::now();
+        for (std::size_t i = 0; i < nv_; ++i)
+            export_colors_[i] = export_color(colors_[i].albedo, colors_[i].emission, burnt_[i]);
+        animation_->add_frame(f, world_, export_colors_, burnt_);
+        timers_.animation += ms_since(t);
+    }
+}
+
+RunResult SceneRun::finish() {
     auto note = [&](const std::string& what, const std::string& text) {
-        totals.outputs[what] = {{"written", false}, {"note", text}};
-        totals.notes.push_back(text);
+        totals_.outputs[what] = {{"written", false}, {"note", text}};
+        totals_.notes.push_back(text);
         std::fprintf(stderr, "simffd: note: %s\n", text.c_str());
     };
-    auto written = [&](const std::string& what) { totals.outputs[what] = {{"written", true}}; };
-    if (renderer && !thumbnails.empty()) {
+    auto written = [&](const std::string& what) { totals_.outputs[what] = {{"written", true}}; };
+    if (renderer_ && !thumbnails_.empty()) {
         auto t = Clock::now();
-        write_png((out / "contact_sheet.png").string(), contact_sheet(thumbnails, run.contact_columns));
-        timers.png += ms_since(t);
+        write_png((out_ / "contact_sheet.png").string(), contact_sheet(thumbnails_, run_.contact_columns));
+        timers_.png += ms_since(t);
         written("contact_sheet.png");
     }
     {
         auto t = Clock::now();
-        const nlohmann::json info = animation.info();
-        animation.write((out / "animation.glb").string());
-        totals.outputs["animation.glb"] = info;
-        totals.outputs["animation.glb"]["written"] = true;
-        timers.animation += ms_since(t);
+        nlohmann::json info = animation_->info();
+        animation_->write((out_ / "animation.glb").string());
+        animation_.reset();  // frees the stored frames
+        info["written"] = true;
+        totals_.outputs["animation.glb"] = info;
+        timers_.animation += ms_since(t);
     }
-    write_file_atomic((out / "per_frame.csv").string(), per_frame_csv(result.frames));
-    write_file_atomic((out / "plots.gp").string(), gnuplot_script(scene.model == Model::match));
+    write_file_atomic((out_ / "per_frame.csv").string(), per_frame_csv(result_.frames));
+    write_file_atomic((out_ / "plots.gp").string(), gnuplot_script(scene_.model == Model::match));
     written("per_frame.csv");
     {
         auto t = Clock::now();
-        const ToolResult plots = draw_plots(out);
+        const ToolResult plots = draw_plots(out_);
         if (plots.ran) written("plots.png"); else note("plots.png", plots.note);
-        timers.plots += ms_since(t);
+        timers_.plots += ms_since(t);
     }
-    if (renderer) {
+    if (renderer_) {
         auto t = Clock::now();
-        const ToolResult video = encode_video(out, kFps);
+        const ToolResult video = encode_video(out_, kFps);
         if (video.ran) written("animation.mp4"); else note("animation.mp4", video.note);
-        timers.video += ms_since(t);
+        timers_.video += ms_since(t);
     }
 
-    // ---- summary ------------------------------------------------------------------------
-    result.verify = worst;
-    totals.verified = gpu && cpu;
-    totals.verify_ok = !totals.verified || worst.max() <= run.verify_tolerance;
-    if (context) validation_messages = std::max(validation_messages, context->validation_message_count());
-    totals.validation_messages = validation_messages;
-    totals.backend = run.backend;
-    totals.vertices = nv;
-    totals.triangles = mesh.indices.size() / 3;
-    totals.cells = lattice.cells;
-    totals.lattice_vertices = lattice.vertex_count();
-    totals.simulated_seconds = sim.time();
-    totals.total_ms = ms_since(t_start);
-    result.summary = make_summary(scene, result, totals);
-    write_file_atomic((out / "summary.json").string(), result.summary.dump(2) + "\n");
-    out_dir.commit();
+    result_.verify = totals_.worst;
+    totals_.verified = gpu_ && cpu_;
+    totals_.verify_ok = !totals_.verified || totals_.worst.max() <= run_.verify_tolerance;
+    if (context_) validation_messages_ = std::max(validation_messages_, context_->validation_message_count());
+    totals_.validation_messages = validation_messages_;
+    totals_.backend = run_.backend;
+    totals_.vertices = nv_;
+    totals_.triangles = mesh_.indices.size() / 3;
+    totals_.cells = primary_->binding().lattice.cells;
+    totals_.lattice_vertices = primary_->binding().lattice.vertex_count();
+    totals_.simulated_seconds = sim_->time();
+    totals_.total_ms = ms_since(t_start_);
+    result_.summary = make_summary(scene_, result_, totals_);
+    write_file_atomic((out_ / "summary.json").string(), result_.summary.dump(2) + "\n");
+    out_dir_.commit();
 
-    if (!hooks.quiet) print_report(scene, result, totals, out_dir.final_dir().string());
-    result.exit_code = totals.verify_ok ? 0 : 3;
-    return result;
+    if (!hooks_.quiet) print_report(scene_, result_, totals_, out_dir_.final_dir().string());
+    result_.exit_code = totals_.verify_ok ? 0 : 3;
+    return std::move(result_);
+}
+
+}  // namespace
+
+RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
+    validate_scene(scene);
+    SceneRun r(scene, hooks);
+    for (int f = 0; f < scene.run.frames; ++f) {
+        r.step_frame();
+        r.record_frame(f);
+        if (hooks.progress) hooks.progress(f + 1, scene.run.frames);
+    }
+    return r.finish();
 }
 
 }  // namespace simffd::app
