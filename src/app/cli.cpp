@@ -23,7 +23,6 @@
 
 namespace simffd::app {
 
-
 int run_cli(int argc, char** argv) {
     CLI::App app{"simffd — simulation-guided free-form deformation: burn a match or a sheet "
                  "of paper, deform it with simffd, render it headless."};
