@@ -97,9 +97,16 @@ void draw_text(Image& image, int x, int y, const std::string& text, std::uint32_
     }
 }
 
+int text_width(const std::string& text) {
+    std::string copy = text;
+    return stb_easy_font_width(copy.data());
+}
+
 void label(Image& image, const std::string& text, int scale) {
     std::string copy = text;
-    const int w = stb_easy_font_width(copy.data()) * scale, h = stb_easy_font_height(copy.data()) * scale;
+    const int w1 = stb_easy_font_width(copy.data());
+    while (scale > 1 && (w1 + 3) * scale > image.width) --scale;  // fit the width if it can
+    const int w = w1 * scale, h = stb_easy_font_height(copy.data()) * scale;
     // A dark box behind the text, top left.
     for (int py = 0; py < std::min(h + 3 * scale, image.height); ++py)
         for (int px = 0; px < std::min(w + 3 * scale, image.width); ++px)

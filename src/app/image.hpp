@@ -27,7 +27,10 @@ Image downsample2(const Image& image);
 // Draws `text` (ASCII, stb_easy_font, ~6 px per character at scale 1) with its top-left
 // corner at (x, y), clipped to the image.
 void draw_text(Image& image, int x, int y, const std::string& text, std::uint32_t rgba, int scale = 1);
-// `text` in the top-left corner on a darkened box (contact-sheet tiles: frame and time).
+// Width of `text` in pixels at scale 1.
+int text_width(const std::string& text);
+// `text` in the top-left corner on a darkened box (contact-sheet tiles: frame and time);
+// the scale is lowered (to 1 at least) until the text fits the image's width.
 void label(Image& image, const std::string& text, int scale = 1);
 
 // Tiles in rows of `columns`, separated by `gap` pixels of `background`. All tiles must

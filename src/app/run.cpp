@@ -404,7 +404,9 @@ void SceneRun::record_frame(int f) {
             thumbnails_.push_back(downsample2(frame_image_));
             char text[64];
             std::snprintf(text, sizeof text, "frame %d  t = %.2f s", f, rec.time);
-            label(thumbnails_.back(), text, thumbnails_.back().width >= 200 ? 2 : 1);
+            if (text_width(text) + 3 > thumbnails_.back().width)  // a small tile: the short form
+                std::snprintf(text, sizeof text, "%d %.1fs", f, rec.time);
+            label(thumbnails_.back(), text, 2);
         }
         timers_.png += ms_since(t);
     }

@@ -451,4 +451,20 @@ print("MOVED", max((ev.vertices[i].co - o.data.vertices[i].co).length for i in r
     fs::remove_all(dir);
 }
 
+TEST(AppImage, ContactSheetLabelsDrawLightTextOnADarkBoxInTheTopLeftCorner) {
+    Image im;
+    im.width = 240, im.height = 160;
+    im.rgba.assign(std::size_t(im.width) * im.height * 4, 200);
+    const std::string text = "frame 12  t = 6.00 s";
+    ASSERT_GT(text_width(text), 60);
+    label(im, text, 2);
+    auto px = [&](int x, int y) { return im.rgba[(std::size_t(y) * im.width + x) * 4]; };
+    std::size_t light = 0, dark = 0;
+    for (int y = 0; y < 30; ++y)
+        for (int x = 0; x < 2 * text_width(text); ++x) light += px(x, y) > 220, dark += px(x, y) < 60;
+    EXPECT_GT(light, 100u) << "no text";
+    EXPECT_GT(dark, 1000u) << "no dark box behind the text";
+    EXPECT_EQ(px(im.width - 1, im.height - 1), 200) << "drawn outside the corner";
+}
+
 }  // namespace
