@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <sstream>
 
 #define TINYGLTF_IMPLEMENTATION
 #define TINYGLTF_NO_STB_IMAGE
@@ -252,13 +253,41 @@ void AnimationExport::write(const std::string& path) {
     m.animations.push_back(anim);
     pad4(m.buffers[0].data);
 
+    // tinygltf serializes the model; the GLB container is written here, straight from the
+    // buffer, because tinygltf's binary writer copies the whole buffer first (2× memory).
+    std::vector<unsigned char> bin = std::move(m.buffers[0].data);
+    m.buffers[0].data.clear();
+    std::ostringstream json_text;
+    tinygltf::TinyGLTF writer;
+    if (!writer.WriteGltfSceneToStream(&m, json_text, false, false))
+        throw Error("cannot write '" + path + "': glTF serialization failed");
+    nlohmann::json doc = nlohmann::json::parse(json_text.str());
+    doc["buffers"][0].erase("uri");
+    doc["buffers"][0]["byteLength"] = bin.size();
+    std::string content = doc.dump();
+    while (content.size() % 4) content.push_back(' ');
+    while (bin.size() % 4) bin.push_back(0);
+    const std::uint64_t total = 12 + 8 + content.size() + 8 + bin.size();
+    if (total > 0xffffffffull) throw Error("cannot write '" + path + "': larger than a .glb can be (4 GiB)");
+    auto u32 = [](std::ostream& o, std::uint32_t v) {
+        const unsigned char b[4] = {std::uint8_t(v), std::uint8_t(v >> 8), std::uint8_t(v >> 16), std::uint8_t(v >> 24)};
+        o.write(reinterpret_cast<const char*>(b), 4);
+    };
+
     errno = 0;
     std::ofstream file(path, std::ios::binary | std::ios::trunc);
     if (!file) throw Error("cannot write '" + path + "': " + std::strerror(errno ? errno : EIO));
-    tinygltf::TinyGLTF writer;
-    const bool ok = writer.WriteGltfSceneToStream(&m, file, false, true);
+    u32(file, 0x46546C67u);  // "glTF"
+    u32(file, 2);
+    u32(file, std::uint32_t(total));
+    u32(file, std::uint32_t(content.size()));
+    u32(file, 0x4E4F534Au);  // "JSON"
+    file.write(content.data(), std::streamsize(content.size()));
+    u32(file, std::uint32_t(bin.size()));
+    u32(file, 0x004E4942u);  // "BIN"
+    file.write(reinterpret_cast<const char*>(bin.data()), std::streamsize(bin.size()));
     file.flush();
-    if (!ok || !file) throw Error("cannot write '" + path + "': " + std::strerror(errno ? errno : EIO));
+    if (!file) throw Error("cannot write '" + path + "': " + std::strerror(errno ? errno : EIO));
 }
 
 }  // namespace simffd::app

@@ -1,5 +1,5 @@
-// DIR/animation.glb: the whole run as one glTF 2.0 binary (issue 15.2), written with
-// tinygltf. One mesh, one primitive:
+// DIR/animation.glb: the whole run as one glTF 2.0 binary (issue 15.2), built as a
+// tinygltf model. One mesh, one primitive:
 //   base       POSITION = rest pose, NORMAL = rest normals, COLOR_0 = the first stored
 //              frame's colour (RGBA8 normalized; alpha = 1 − burnt, material alphaMode MASK
 //              with cutoff 0.5, so burnt-away regions are holes whose edge follows the
@@ -13,8 +13,10 @@
 // plays the weights; it ignores colour targets and shows the first stored frame's colours.
 // three.js plays positions and colours (morphColors).
 //
-// Memory bound: 16 bytes per vertex per stored frame (12 position + 4 colour) plus the
-// base (28 bytes/vertex) and the indices, all held in memory until the file is written.
+// Memory bound: 16 bytes per vertex per stored frame (12 position + 4 colour), held once
+// (the file's buffer is filled as frames arrive and written as it is: tinygltf serializes
+// the JSON, the GLB container is written here because tinygltf's binary writer copies the
+// buffer), plus ~80 bytes per vertex and 8 per index for the base while writing.
 // Frames are stored every `stride` frames (always the last), stride chosen so that the
 // targets fit `budget_bytes` (default 512 MiB: all frames of a 20k-vertex run up to ~1600
 // frames; ~33 frames of a 1M-vertex run) and number at most kMaxTargets (1000; the weight
