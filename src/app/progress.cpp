@@ -8,7 +8,7 @@ Progress::Progress(bool enabled, bool terminal, std::FILE* out)
     : enabled_(enabled), terminal_(terminal), out_(out), start_(std::chrono::steady_clock::now()) {}
 
 Progress::~Progress() {
-    if (enabled_ && terminal_ && drawn_) std::fputc('\n', out_);
+    if (enabled_ && terminal_ && drawn_ && !finished_) std::fputc('\n', out_);  // cut short
 }
 
 std::string Progress::duration(double s) {
@@ -31,8 +31,9 @@ void Progress::operator()(int done, int total) {
         const int width = 30, fill = done * width / total;
         std::fprintf(out_, "\r[%s%s] %d/%d frames  %s  ETA %s\033[K", std::string(fill, '#').c_str(),
                      std::string(width - fill, '.').c_str(), done, total, duration(s).c_str(), eta.c_str());
-        std::fflush(out_);
         drawn_ = true;
+        if (done >= total && !finished_) std::fputc('\n', out_), finished_ = true;  // before the report
+        std::fflush(out_);
         return;
     }
     const int decile = int(std::int64_t(done) * 10 / total);

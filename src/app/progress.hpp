@@ -25,7 +25,7 @@ public:
     static std::string duration(double seconds);
 
 private:
-    bool enabled_, terminal_, drawn_ = false;
+    bool enabled_, terminal_, drawn_ = false, finished_ = false;
     int last_decile_ = 0;
     std::FILE* out_;
     std::chrono::steady_clock::time_point start_;
