@@ -11,7 +11,7 @@
 //              time frame_k / fps with weight 1 on target k and 0 elsewhere.
 // Blender's importer makes one shape key per target ("frame_NNNN", extras.targetNames) and
 // plays the weights; it ignores colour targets and shows the first stored frame's colours.
-// three.js plays positions and colours (morphColors).
+// three.js's GLTFLoader also reads the colour targets (morphColors; not tested here).
 //
 // Memory bound: 16 bytes per vertex per stored frame (12 position + 4 colour), held once
 // (the file's buffer is filled as frames arrive and written as it is: tinygltf serializes
