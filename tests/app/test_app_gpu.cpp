@@ -43,6 +43,12 @@ std::vector<std::string> small_run(const std::string& what, const fs::path& out)
             "--height", "112", "--export-meshes", "-q", "--out", out.string()};
 }
 
+// Removes a run's output directory and the lock file beside it.
+void remove_out(const fs::path& out) {
+    fs::remove_all(out);
+    fs::remove(out.parent_path() / ("." + out.filename().string() + ".lock"));
+}
+
 json read_summary(const fs::path& out) { return json::parse(test::read_text(out / "summary.json")); }
 
 float mean_z_where(const std::vector<glm::vec3>& world, const std::vector<glm::vec3>& rest,
@@ -104,6 +110,7 @@ TEST(AppGpu, MatchFreeEndRisesAnchorStaysAndVerifyPasses) {
     // No temporary files are left behind.
     for (auto& e : fs::recursive_directory_iterator(out))
         EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
+    remove_out(out);
 }
 
 TEST(AppGpu, SheetCurls) {
@@ -113,6 +120,7 @@ TEST(AppGpu, SheetCurls) {
     json s = read_summary(out);
     EXPECT_GT(s["final"]["max_lift"].get<double>(), 0.3);
     EXPECT_EQ(s["inverted_tets"]["max"], 0);
+    remove_out(out);
 }
 
 TEST(AppGpu, UserMeshesInEveryFormatLoadAndDeform) {
@@ -132,6 +140,7 @@ TEST(AppGpu, UserMeshesInEveryFormatLoadAndDeform) {
         for (std::size_t v = 0; v < first.size(); ++v) moved = std::max(moved, glm::length(last[v] - first[v]));
         EXPECT_GT(moved, 0.1f);
     }
+    fs::remove_all(dir);
 }
 
 TEST(AppGpu, CpuBackendMatchesVulkan) {
@@ -154,6 +163,8 @@ TEST(AppGpu, CpuBackendMatchesVulkan) {
             if (float d = glm::length(a[v] - b[v]); d > worst) worst = d, at = v;
         EXPECT_LT(worst, 5e-3f) << f << ": vertex " << at << " differs by " << worst;
     }
+    remove_out(out_vk);
+    remove_out(out_cpu);
 }
 
 TEST(AppGpu, RecordedIntoTheFrameMatchesStepThenRender) {
@@ -268,7 +279,7 @@ TEST(AppGpu, AnimationGlbPlaysEveryFrameOfTheWholeMesh) {
     EXPECT_EQ(fs::exists(out / "plots.png"), have_program("gnuplot"));
     EXPECT_EQ(fs::exists(out / "animation.mp4"), have_program("ffmpeg"));
     EXPECT_EQ(s["outputs"]["plots.png"]["written"].get<bool>(), have_program("gnuplot"));
-    fs::remove_all(out);
+    remove_out(out);
 }
 
 // Without ffmpeg and gnuplot on PATH the run succeeds and says so on stderr and in summary.json.
@@ -289,7 +300,7 @@ TEST(AppGpu, MissingVideoAndPlotToolsAreNotesNotFailures) {
     EXPECT_EQ(s["notes"].size(), 2u);
     EXPECT_FALSE(fs::exists(out / "o" / "animation.mp4"));
     EXPECT_TRUE(fs::exists(out / "o" / "plots.gp"));
-    fs::remove_all(out);
+    remove_out(out);
 }
 
 // A stick whose long axis is y (or z): the camera faces the bending plane and the tip angle
