@@ -1,7 +1,6 @@
 #include "cli.hpp"
 
 #include <charconv>
-#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
@@ -20,34 +19,13 @@
 #include <simffd/error.hpp>
 #include <simffd/version.hpp>
 
+#include "progress.hpp"
 #include "run.hpp"
 #include "scene.hpp"
 
 namespace simffd::app {
 
 namespace {
-
-// "[#######.......]  12/72 frames  3.4 s" on one line, rewritten in place.
-class Progress {
-public:
-    explicit Progress(bool enabled) : enabled_(enabled), start_(std::chrono::steady_clock::now()) {}
-    ~Progress() {
-        if (enabled_ && drawn_) std::fputc('\n', stderr);
-    }
-    void operator()(int done, int total) {
-        if (!enabled_) return;
-        const int width = 30, fill = total > 0 ? done * width / total : width;
-        double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-        std::fprintf(stderr, "\r[%s%s] %d/%d frames  %.1f s", std::string(fill, '#').c_str(),
-                     std::string(width - fill, '.').c_str(), done, total, s);
-        std::fflush(stderr);
-        drawn_ = true;
-    }
-
-private:
-    bool enabled_, drawn_ = false;
-    std::chrono::steady_clock::time_point start_;
-};
 
 // A bad option or combination of options: exit code 2.
 struct UsageError : std::runtime_error {
@@ -111,6 +89,7 @@ int run_cli(int argc, char** argv) {
     std::optional<float> dt, tolerance;
     std::optional<std::uint32_t> seed;
     std::optional<std::size_t> vertices;
+    std::vector<float> ignite;
     bool verify = false, export_meshes = false, no_render = false, quiet = false;
     run->add_option("scene", target, "match | sheet | path to a scene .json");
     run->add_option("--mesh", mesh_file, "Mesh file to burn (OBJ, PLY, STL, OFF, glTF, ...)")->check(not_empty);
@@ -130,6 +109,8 @@ int run_cli(int argc, char** argv) {
     run->add_flag("--no-render", no_render, "No PNG frames or contact sheet (no Vulkan needed with --backend cpu)");
     run->add_option("--width", width, "Image width in pixels")->check(integer_in(16, 8192));
     run->add_option("--height", height, "Image height in pixels")->check(integer_in(16, 8192));
+    run->add_option("--ignite", ignite, "Light the object at world point X,Y,Z (snapped onto the surface)")
+        ->expected(3)->delimiter(',');
     run->add_option("--seed", seed, "Seed of the fuel variation and the sheet's random fold axes")
         ->check(integer_in(0, 4294967295LL));
     run->add_option("--vertices", vertices, "Target vertex count of the built-in mesh")
@@ -189,13 +170,17 @@ int run_cli(int argc, char** argv) {
         if (width) r.width = *width;
         if (height) r.height = *height;
         if (seed) r.seed = *seed, scene.deformer.sheet.seed = *seed;
+        if (!ignite.empty()) {
+            scene.ignition.auto_point = false;
+            scene.ignition.ignition.point = {ignite[0], ignite[1], ignite[2]};
+        }
         if (vertices) scene.mesh.target_vertices = *vertices;
         if (contact_columns) r.contact_columns = *contact_columns;
         if (contact_frames) r.contact_frames = *contact_frames;
         if (r.verify && r.backend != "vulkan")
             throw Error("--verify compares the Vulkan backend with the CPU reference: it needs --backend vulkan");
 
-        Progress progress(!quiet && isatty(STDERR_FILENO));
+        Progress progress(!quiet, isatty(STDERR_FILENO));
         RunHooks hooks;
         hooks.quiet = quiet;
         hooks.progress = [&progress](int done, int total) { progress(done, total); };

@@ -9,15 +9,20 @@
 #include <limits>
 #include <memory>
 #include <optional>
-#include <regex>
+#include <span>
 
 #include <simffd/error.hpp>
 #include <simffd/version.hpp>
 #include <simffd/vulkan.hpp>
 
+#include "frame_metrics.hpp"
+#include "gltf_export.hpp"
 #include "image.hpp"
 #include "mesh_io.hpp"
+#include "output_dir.hpp"
+#include "plots.hpp"
 #include "renderer.hpp"
+#include "run_report.hpp"
 
 namespace simffd::app {
 
@@ -79,24 +84,12 @@ struct Bounds {
 
 glm::vec3 transform_point(const glm::mat4& m, glm::vec3 p) { return glm::vec3(m * glm::vec4(p, 1.0f)); }
 
-// Stale outputs of an earlier run must not mix with this one's.
-void remove_stale(const fs::path& dir, const std::regex& pattern) {
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec)) return;
-    for (auto& e : fs::directory_iterator(dir, ec))
-        if (e.is_regular_file() && std::regex_match(e.path().filename().string(), pattern))
-            fs::remove(e.path(), ec);
-}
-
 std::string frame_name(int f, const char* ext) {
     char name[64];
     std::snprintf(name, sizeof name, "frame_%04d.%s", f, ext);
     return name;
 }
 
-struct Timers {
-    double burn = 0, deform = 0, render = 0, readback = 0, verify = 0, png = 0, meshes = 0;
-};
 
 }  // namespace
 
@@ -141,373 +134,385 @@ Mesh scene_mesh(const Scene& s) {
     return mesh;
 }
 
-RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
-    validate_scene(scene);
-    const RunSettings& run = scene.run;
-    const auto t_start = Clock::now();
-    Timers timers;
+namespace {
 
-    // ---- inputs -------------------------------------------------------------------------
-    const Mesh mesh = scene_mesh(scene);
-    const MeshView view = mesh.view();
+// One run, by job: the constructor loads the inputs and sets up the devices, step_frame()
+// advances burn + deformer by one frame (with verification), record_frame() measures and
+// writes the frame, finish() writes the rest of the set and the summary and swaps it in.
+class SceneRun {
+public:
+    SceneRun(const Scene& scene, const RunHooks& hooks);
+    void step_frame();
+    void record_frame(int f);
+    RunResult finish();
+
+private:
+    void load_inputs();
+    void make_devices();
+    void plan_outputs();
+    void accumulate(const vk::StageTimings& t);
+
+    const Scene& scene_;
+    const RunSettings& run_;
+    const RunHooks& hooks_;
+    const Clock::time_point t_start_ = Clock::now();
+    RunTotals totals_;
+    Timers& timers_ = totals_.timers;
+    // Locked and staged before any work: a second run on the same DIR fails at once.
+    OutputDir out_dir_;
+    const fs::path out_ = out_dir_.staging();
+
+    // Inputs.
+    Mesh mesh_;
+    std::size_t nv_ = 0;
+    DeformerSettings settings_;
+    std::vector<glm::vec3> world_, world_rest_, world_normals_, rest_normals_, base_;
+    Bounds bounds_;
+    std::unique_ptr<burn::BurnSim> sim_;
+    // How burnt away each vertex is, 0 intact … 1 gone: holes in the renderer and the
+    // exported meshes: BurnSim::burnt_away(), copied every frame.
+    std::vector<float> burnt_;
+
+    // Devices.
+    std::shared_ptr<vk::Context> context_;
+    std::size_t validation_messages_ = 0;
+    std::unique_ptr<vk::VulkanDeformer> gpu_;
+    std::unique_ptr<CpuDeformer> cpu_;
+    const Deformer* primary_ = nullptr;
+    std::unique_ptr<FrameMetrics> metrics_;
+    std::unique_ptr<Renderer> renderer_;
+    StageData gpu_stages_;
+
+    // Outputs.
+    static constexpr double kFps = 24.0;  // playback rate of animation.glb and animation.mp4
+    std::vector<int> contact_indices_;
+    std::vector<Image> thumbnails_;
+    std::unique_ptr<AnimationExport> animation_;
+    std::vector<VertexColor> colors_;
+    std::vector<std::uint32_t> export_colors_;
+    Image frame_image_;
+    RunResult result_;
+};
+
+SceneRun::SceneRun(const Scene& scene, const RunHooks& hooks)
+    : scene_(scene), run_(scene.run), hooks_(hooks), out_dir_(scene.run.out) {
+    load_inputs();
+    make_devices();
+    plan_outputs();
+}
+
+void SceneRun::load_inputs() {
+    mesh_ = scene_mesh(scene_);
+    const MeshView view = mesh_.view();
     validate_mesh(view);
-    const std::size_t nv = mesh.positions.size();
+    nv_ = mesh_.positions.size();
 
-    DeformerSettings settings = scene.deformer;
-    settings.model = scene.model;
-    validate_settings(settings);
-    const glm::mat4& to_world = settings.object_to_world;
+    settings_ = scene_.deformer;
+    settings_.model = scene_.model;
+    validate_settings(settings_);
+    const glm::mat4& to_world = settings_.object_to_world;
 
-    std::vector<glm::vec3> world(nv), world_rest(nv), world_normals(nv);
-    Bounds bounds;
-    for (std::size_t v = 0; v < nv; ++v) {
-        world_rest[v] = transform_point(to_world, mesh.positions[v]);
-        bounds.add(world_rest[v]);
+    world_rest_.resize(nv_);
+    rest_normals_.assign(nv_, glm::vec3(0.0f));
+    world_normals_.resize(nv_);
+    const glm::mat3 normal_matrix = glm::transpose(glm::inverse(glm::mat3(to_world)));
+    for (std::size_t v = 0; v < nv_; ++v) {
+        world_rest_[v] = transform_point(to_world, mesh_.positions[v]);
+        if (v < mesh_.normals.size()) {
+            const glm::vec3 n = normal_matrix * mesh_.normals[v];
+            rest_normals_[v] = glm::length(n) > 0.0f ? glm::normalize(n) : n;
+        }
+        bounds_.add(world_rest_[v]);
     }
-    world = world_rest;
+    world_ = world_rest_;
 
-    burn::Ignition ignition = scene.ignition.ignition;
-    if (scene.ignition.auto_point)
-        ignition.point = transform_point(
-            to_world, scene.model == Model::match ? burn::match_ignition_point(view)
-                                                  : burn::sheet_ignition_point(view));
-    burn::BurnSim sim(view, scene.burn, ignition, run.seed);
+    // The igniter sits on the mesh: the whole free end of a match, the sheet's corner, or the
+    // given world point snapped onto the surface (a point in empty space lights nothing).
+    burn::Ignition ignition = scene_.ignition.ignition;
+    if (scene_.ignition.auto_point) {
+        ignition = burn::auto_ignition(view, scene_.model == Model::match, ignition);
+    } else {
+        MeshView world_view = view;
+        world_view.positions = &world_rest_[0].x;
+        world_view.position_stride = sizeof(glm::vec3);
+        const glm::vec3 given = ignition.point;
+        ignition.point = burn::nearest_surface_point(world_view, given);
+        ignition.vertices.clear();
+        if (glm::length(ignition.point - given) > ignition.radius && !hooks_.quiet)
+            std::fprintf(stderr, "simffd: warning: ignition point (%g, %g, %g) is %g from the surface; lit at the nearest surface point (%g, %g, %g)\n",
+                         given.x, given.y, given.z, glm::length(ignition.point - given), ignition.point.x,
+                         ignition.point.y, ignition.point.z);
+    }
+    sim_ = std::make_unique<burn::BurnSim>(view, scene_.burn, ignition, run_.seed);
+    burnt_.assign(nv_, 0.0f);
 
     // Base colours: wood with a red head on the built-in match, paper on the sheet.
-    std::vector<glm::vec3> base(nv);
-    {
-        Bounds rb;
-        for (auto& p : mesh.positions) rb.add(p);
-        const bool builtin_match = scene.model == Model::match && scene.mesh.file.empty();
-        for (std::size_t v = 0; v < nv; ++v) {
-            if (scene.model == Model::sheet)
-                base[v] = {0.93f, 0.91f, 0.85f};
-            else if (builtin_match && mesh.positions[v].x > rb.lo.x + 0.88f * (rb.hi.x - rb.lo.x))
-                base[v] = {0.55f, 0.09f, 0.07f};
-            else
-                base[v] = {0.82f, 0.64f, 0.40f};
-        }
+    base_.resize(nv_);
+    Bounds rb;
+    for (auto& p : mesh_.positions) rb.add(p);
+    const bool builtin_match = scene_.model == Model::match && scene_.mesh.file.empty();
+    for (std::size_t v = 0; v < nv_; ++v) {
+        if (scene_.model == Model::sheet)
+            base_[v] = {0.93f, 0.91f, 0.85f};
+        else if (builtin_match && mesh_.positions[v].x > rb.lo.x + 0.88f * (rb.hi.x - rb.lo.x))
+            base_[v] = {0.55f, 0.09f, 0.07f};
+        else
+            base_[v] = {0.82f, 0.64f, 0.40f};
     }
+}
 
-    // ---- devices ------------------------------------------------------------------------
-    const bool use_vulkan = run.backend == "vulkan";
-    std::shared_ptr<vk::Context> context;
-    std::size_t validation_messages = 0;
-    if (use_vulkan || run.render) {
+void SceneRun::make_devices() {
+    const bool use_vulkan = run_.backend == "vulkan";
+    if (use_vulkan || run_.render) {
         vk::ContextOptions options;
         const char* env = std::getenv("SIMFFD_VALIDATION");
         options.validation = env && std::string(env) == "1";
-        options.on_validation_message = [&validation_messages](const std::string& m) {
-            ++validation_messages;
+        options.on_validation_message = [this](const std::string& m) {
+            ++validation_messages_;
             std::fprintf(stderr, "simffd: validation: %s\n", m.c_str());
         };
-        context = vk::Context::create_headless(options);
+        context_ = vk::Context::create_headless(options);
     }
-    const std::string device = context ? context->device_name() : "none (CPU only)";
+    totals_.device = context_ ? context_->device_name() : "none (CPU only)";
 
-    std::unique_ptr<Renderer> renderer;
-    if (run.render) {
-        renderer = std::make_unique<Renderer>(context, run.width, run.height,
-                                              std::span<const std::uint32_t>(mesh.indices), nv);
-        const CameraSettings& c = scene.camera;
-        const glm::vec3 center = 0.5f * (bounds.lo + bounds.hi);
-        const float radius = std::max(0.5f * glm::length(bounds.hi - bounds.lo), 1e-6f) * c.margin;
-        renderer->set_camera(look_at_sphere(center + c.target_offset * radius, radius,
-                                            c.azimuth_deg, c.elevation_deg, c.fov_deg,
-                                            float(run.width) / float(run.height)));
-    }
+    const MeshView view = mesh_.view();
+    if (use_vulkan) gpu_ = std::make_unique<vk::VulkanDeformer>(context_, view, settings_);
+    if (!use_vulkan || run_.verify) cpu_ = std::make_unique<CpuDeformer>(view, settings_);
+    primary_ = gpu_ ? static_cast<const Deformer*>(gpu_.get()) : cpu_.get();
+    metrics_ = std::make_unique<FrameMetrics>(scene_.model, primary_->binding().lattice,
+                                              primary_->binding().rest_lattice, settings_.object_to_world,
+                                              world_rest_, settings_.match.anchor == Anchor::end);
 
-    std::unique_ptr<vk::VulkanDeformer> gpu;
-    std::unique_ptr<CpuDeformer> cpu;
-    if (use_vulkan) {
-        gpu = std::make_unique<vk::VulkanDeformer>(context, view, settings);
-        if (renderer) gpu->set_output(renderer->vertex_target());
-    }
-    if (!use_vulkan || run.verify) cpu = std::make_unique<CpuDeformer>(view, settings);
-    const Deformer& primary = gpu ? static_cast<const Deformer&>(*gpu) : *cpu;
-    const Lattice& lattice = primary.binding().lattice;
-    const std::vector<glm::vec3>& rest_lattice = primary.binding().rest_lattice;
+    // The camera's azimuth is measured from the mesh's main axis (FrameMetrics::heading_deg),
+    // so the match's bending plane faces the camera however the mesh lies.
+    const CameraSettings& cam = scene_.camera;
+    totals_.camera_azimuth_deg = cam.azimuth_deg + metrics_->heading_deg();
+    if (!run_.render) return;
+    renderer_ = std::make_unique<Renderer>(context_, run_.width, run_.height,
+                                           std::span<const std::uint32_t>(mesh_.indices), nv_);
+    const glm::vec3 center = 0.5f * (bounds_.lo + bounds_.hi);
+    const float radius = std::max(0.5f * glm::length(bounds_.hi - bounds_.lo), 1e-6f) * cam.margin;
+    renderer_->set_camera(look_at_sphere(center + cam.target_offset * radius, radius, totals_.camera_azimuth_deg,
+                                         cam.elevation_deg, cam.fov_deg, float(run_.width) / float(run_.height)));
+    if (gpu_) gpu_->set_output(renderer_->vertex_target());
+}
 
-    // ---- outputs ------------------------------------------------------------------------
-    const fs::path out = run.out;
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    if (ec) throw Error("cannot create output directory '" + out.string() + "': " + ec.message());
-    // Temporary files of a run that was killed mid-write (write_file_atomic's NAME.tmpN).
-    remove_stale(out, std::regex(R"((summary\.json|contact_sheet\.png)\.tmp\d+)"));
-    remove_stale(out / "frames", std::regex(R"(frame_\d{4,}\.png\.tmp\d+)"));
-    remove_stale(out / "meshes", std::regex(R"(frame_\d{4,}\.obj\.tmp\d+)"));
-    if (run.render) {
-        fs::create_directories(out / "frames", ec);
-        if (ec) throw Error("cannot create '" + (out / "frames").string() + "'");
-        remove_stale(out / "frames", std::regex(R"(frame_\d{4,}\.png)"));
-    }
-    if (run.export_meshes) {
-        fs::create_directories(out / "meshes", ec);
-        if (ec) throw Error("cannot create '" + (out / "meshes").string() + "'");
-        remove_stale(out / "meshes", std::regex(R"(frame_\d{4,}\.obj)"));
-    }
-    std::vector<int> contact_indices;
-    {
-        int n = std::min(run.contact_frames, run.frames);
-        for (int i = 0; i < n; ++i)
-            contact_indices.push_back(n == 1 ? run.frames - 1
-                                             : int(std::lround(double(i) * (run.frames - 1) / (n - 1))));
-        contact_indices.erase(std::unique(contact_indices.begin(), contact_indices.end()),
-                              contact_indices.end());
-    }
-    std::vector<Image> thumbnails;
-
-    // ---- the loop -----------------------------------------------------------------------
-    RunResult result;
-    result.device = device;
-    StageData gpu_stages;
-    StageErrors worst;
-    vk::StageTimings gpu_time_sum;
-    int gpu_steps = 0;
-    const float h = run.dt / float(run.substeps);
-    Image frame_image;
-
-    auto read_gpu_vertices = [&] {
-        std::span<const float> v = renderer->vertices();
-        for (std::size_t i = 0; i < nv; ++i) {
-            world[i] = {v[6 * i], v[6 * i + 1], v[6 * i + 2]};
-            world_normals[i] = {v[6 * i + 3], v[6 * i + 4], v[6 * i + 5]};
-        }
+void SceneRun::plan_outputs() {
+    auto make_dir = [&](const fs::path& p) {
+        std::error_code ec;
+        fs::create_directories(p, ec);
+        if (ec) throw Error("cannot create '" + p.string() + "': " + ec.message());
     };
+    if (run_.render) make_dir(out_ / "frames");
+    if (run_.export_meshes) make_dir(out_ / "meshes");
+    const int n = std::min(run_.contact_frames, run_.frames);
+    for (int i = 0; i < n; ++i)
+        contact_indices_.push_back(n == 1 ? run_.frames - 1 : int(std::lround(double(i) * (run_.frames - 1) / (n - 1))));
+    contact_indices_.erase(std::unique(contact_indices_.begin(), contact_indices_.end()), contact_indices_.end());
+    animation_ = std::make_unique<AnimationExport>(world_rest_, rest_normals_, mesh_.indices, run_.frames, kFps);
+    colors_.resize(nv_);
+    export_colors_.resize(nv_);
+    result_.device = totals_.device;
+}
 
-    for (int f = 0; f < run.frames; ++f) {
-        for (int s = 0; s < run.substeps; ++s) {
-            const bool last_substep = s == run.substeps - 1;
-            auto t = Clock::now();
-            sim.step(world, h);
-            timers.burn += ms_since(t);
-            const FieldsView fields = sim.fields();
+void SceneRun::accumulate(const vk::StageTimings& gt) {
+    vk::StageTimings& sum = totals_.gpu_sum;
+    sum.average_ms += gt.average_ms;
+    sum.deform_ms += gt.deform_ms;
+    sum.relax_ms += gt.relax_ms;
+    sum.apply_ms += gt.apply_ms;
+    sum.total_ms += gt.total_ms;
+    ++totals_.gpu_steps;
+}
 
-            // The deformer moves the mesh; with a renderer, the Vulkan backend's apply stage
-            // writes straight into the renderer's vertex buffer.
-            t = Clock::now();
-            if (gpu) {
-                gpu->step(fields, h);
-                const vk::StageTimings gt = gpu->timings();
-                gpu_time_sum.average_ms += gt.average_ms;
-                gpu_time_sum.deform_ms += gt.deform_ms;
-                gpu_time_sum.relax_ms += gt.relax_ms;
-                gpu_time_sum.apply_ms += gt.apply_ms;
-                gpu_time_sum.total_ms += gt.total_ms;
-                ++gpu_steps;
-            } else {
-                cpu->step(fields, h);
-            }
-            timers.deform += ms_since(t);
-
-            // Deformed world positions for the next burn step (paper §6 coupling).
-            t = Clock::now();
-            if (gpu && (cpu || last_substep || !renderer)) gpu->read_stages(gpu_stages);
-            if (gpu && renderer) {
-                read_gpu_vertices();
-            } else {
-                const StageData& st = gpu ? gpu_stages : cpu->stages();
-                world = st.positions;
-                world_normals = st.normals;
-            }
-            timers.readback += ms_since(t);
-
-            if (gpu && cpu) {
-                t = Clock::now();
-                cpu->step(fields, h);
-                StageErrors e = compare_stages(gpu_stages, cpu->stages());
-                worst.face_values = std::max(worst.face_values, e.face_values);
-                worst.drive = std::max(worst.drive, e.drive);
-                worst.state = std::max(worst.state, e.state);
-                worst.lattice_deformed = std::max(worst.lattice_deformed, e.lattice_deformed);
-                worst.lattice_relaxed = std::max(worst.lattice_relaxed, e.lattice_relaxed);
-                worst.positions = std::max(worst.positions, e.positions);
-                worst.normals = std::max(worst.normals, e.normals);
-                timers.verify += ms_since(t);
-            }
-        }
-
-        if (renderer) {
-            auto t = Clock::now();
-            if (!gpu) {  // CPU backend: upload its positions to the same vertex buffer
-                std::span<float> v = renderer->vertices();
-                for (std::size_t i = 0; i < nv; ++i) {
-                    v[6 * i] = world[i].x, v[6 * i + 1] = world[i].y, v[6 * i + 2] = world[i].z;
-                    v[6 * i + 3] = world_normals[i].x, v[6 * i + 4] = world_normals[i].y;
-                    v[6 * i + 5] = world_normals[i].z;
-                }
-            }
-            auto colors = renderer->colors();
-            for (std::size_t i = 0; i < nv; ++i)
-                colors[i] = burn_color(base[i], sim.temperature()[i], sim.fuel()[i],
-                                       scene.burn.initial_fuel, sim.charred()[i] != 0,
-                                       sim.pyrolysis_rate()[i]);
-            renderer->render(nullptr, frame_image);
-            timers.render += ms_since(t);
-        }
-
-        // ---- per-frame metrics and files ----
-        const StageData& st = gpu ? gpu_stages : cpu->stages();
-        const StepStats stats = primary.stats();
-        FrameRecord rec;
-        rec.frame = f;
-        rec.time = sim.time();
-        rec.max_stretch = stats.max_stretch_after;
-        rec.inverted_tets = stats.inverted_tets;
-        rec.max_temperature = sim.stats().max_temperature;
-        rec.burning_fraction = sim.stats().burning_fraction;
-        rec.charred_fraction = sim.stats().charred_fraction;
-        rec.max_lift = -std::numeric_limits<float>::max();
-        for (std::size_t v = 0; v < nv; ++v) rec.max_lift = std::max(rec.max_lift, world[v].z - world_rest[v].z);
-        if (st.lattice_relaxed.size() == rest_lattice.size()) {
-            auto lat = [&](std::size_t i, bool rest) {
-                return transform_point(to_world, rest ? rest_lattice[i] : st.lattice_relaxed[i]);
-            };
-            if (scene.model == Model::match) {
-                const int n = lattice.cells.z;
-                const bool free_is_start = settings.match.anchor == Anchor::end;
-                const int tip = free_is_start ? 0 : n, prev = free_is_start ? 1 : n - 1;
-                auto slice = [&](int k, bool rest) {
-                    glm::vec3 c(0.0f);
-                    for (int j = 0; j <= lattice.cells.y; ++j)
-                        for (int i = 0; i <= lattice.cells.x; ++i) c += lat(lattice.vertex_index(i, j, k), rest);
-                    return c / float((lattice.cells.x + 1) * (lattice.cells.y + 1));
-                };
-                glm::vec3 d = slice(tip, false) - slice(prev, false);
-                glm::vec3 axis = slice(tip, true) - slice(prev, true);
-                glm::vec3 horizontal = glm::normalize(glm::vec3(axis.x, axis.y, 0.0f) + glm::vec3(1e-12f));
-                rec.tip_angle_deg = glm::degrees(std::atan2(d.z, glm::dot(d, horizontal)));
-                rec.tip_lift = slice(tip, false).z - slice(tip, true).z;
-            } else {
-                float lift = -std::numeric_limits<float>::max();
-                for (int k : {0, lattice.cells.z})
-                    for (int j : {0, lattice.cells.y})
-                        for (int i : {0, lattice.cells.x}) {
-                            std::size_t idx = lattice.vertex_index(i, j, k);
-                            lift = std::max(lift, lat(idx, false).z - lat(idx, true).z);
-                        }
-                rec.tip_lift = lift;
-            }
-        }
-        result.frames.push_back(rec);
-
-        if (renderer) {
-            auto t = Clock::now();
-            write_png((out / "frames" / frame_name(f, "png")).string(), frame_image);
-            if (std::find(contact_indices.begin(), contact_indices.end(), f) != contact_indices.end())
-                thumbnails.push_back(downsample2(frame_image));
-            timers.png += ms_since(t);
-        }
-        if (run.export_meshes) {
-            auto t = Clock::now();
-            write_file_atomic((out / "meshes" / frame_name(f, "obj")).string(),
-                              obj_text(world, world_normals, mesh.indices));
-            timers.meshes += ms_since(t);
-        }
-        if (hooks.progress) hooks.progress(f + 1, run.frames);
-    }
-
-    if (renderer && !thumbnails.empty()) {
+void SceneRun::step_frame() {
+    const float h = run_.dt / float(run_.substeps);
+    StageErrors& worst = totals_.worst;
+    for (int s = 0; s < run_.substeps; ++s) {
+        const bool last_substep = s == run_.substeps - 1;
         auto t = Clock::now();
-        write_png((out / "contact_sheet.png").string(), contact_sheet(thumbnails, run.contact_columns));
-        timers.png += ms_since(t);
+        sim_->step(world_, h);
+        timers_.burn += ms_since(t);
+        const FieldsView fields = sim_->fields();
+
+        // The deformer moves the mesh; with a renderer, the Vulkan backend's apply stage
+        // writes straight into the renderer's vertex buffer.
+        t = Clock::now();
+        if (gpu_) {
+            gpu_->step(fields, h);
+            accumulate(gpu_->timings());
+        } else {
+            cpu_->step(fields, h);
+        }
+        timers_.deform += ms_since(t);
+
+        // Deformed world positions for the next burn step (paper §6 coupling).
+        t = Clock::now();
+        if (gpu_ && (cpu_ || last_substep || !renderer_)) gpu_->read_stages(gpu_stages_);
+        if (gpu_ && renderer_) {
+            std::span<const float> v = renderer_->vertices();
+            for (std::size_t i = 0; i < nv_; ++i) {
+                world_[i] = {v[6 * i], v[6 * i + 1], v[6 * i + 2]};
+                world_normals_[i] = {v[6 * i + 3], v[6 * i + 4], v[6 * i + 5]};
+            }
+        } else {
+            const StageData& st = gpu_ ? gpu_stages_ : cpu_->stages();
+            world_ = st.positions;
+            world_normals_ = st.normals;
+        }
+        timers_.readback += ms_since(t);
+
+        if (gpu_ && cpu_) {
+            t = Clock::now();
+            cpu_->step(fields, h);
+            const StageErrors e = compare_stages(gpu_stages_, cpu_->stages());
+            worst.face_values = std::max(worst.face_values, e.face_values);
+            worst.drive = std::max(worst.drive, e.drive);
+            worst.state = std::max(worst.state, e.state);
+            worst.lattice_deformed = std::max(worst.lattice_deformed, e.lattice_deformed);
+            worst.lattice_relaxed = std::max(worst.lattice_relaxed, e.lattice_relaxed);
+            worst.positions = std::max(worst.positions, e.positions);
+            worst.normals = std::max(worst.normals, e.normals);
+            timers_.verify += ms_since(t);
+        }
+    }
+    std::copy(sim_->burnt_away().begin(), sim_->burnt_away().end(), burnt_.begin());
+
+    const burn::BurnSim& sim = *sim_;
+    for (std::size_t i = 0; i < nv_; ++i)
+        colors_[i] = burn_color(base_[i], sim.temperature()[i], sim.fuel()[i], scene_.burn.initial_fuel,
+                                sim.charred()[i] != 0, sim.pyrolysis_rate()[i]);
+    if (!renderer_) return;
+    auto t = Clock::now();
+    if (!gpu_) {  // CPU backend: upload its positions to the same vertex buffer
+        std::span<float> v = renderer_->vertices();
+        for (std::size_t i = 0; i < nv_; ++i)
+            for (int c = 0; c < 3; ++c) v[6 * i + c] = world_[i][c], v[6 * i + 3 + c] = world_normals_[i][c];
+    }
+    std::copy(colors_.begin(), colors_.end(), renderer_->colors().begin());
+    std::copy(burnt_.begin(), burnt_.end(), renderer_->burnt().begin());
+    renderer_->render(nullptr, frame_image_);
+    timers_.render += ms_since(t);
+}
+
+void SceneRun::record_frame(int f) {
+    const StageData& st = gpu_ ? gpu_stages_ : cpu_->stages();
+    const StepStats stats = primary_->stats();
+    FrameRecord rec;
+    rec.frame = f;
+    rec.time = sim_->time();
+    rec.max_stretch = stats.max_stretch_after;
+    rec.inverted_tets = stats.inverted_tets;
+    rec.max_temperature = sim_->stats().max_temperature;
+    rec.burning_fraction = sim_->stats().burning_fraction;
+    rec.charred_fraction = sim_->stats().charred_fraction;
+    metrics_->measure(world_, st.lattice_relaxed, rec);
+    result_.frames.push_back(rec);
+
+    if (renderer_) {
+        auto t = Clock::now();
+        write_png((out_ / "frames" / frame_name(f, "png")).string(), frame_image_);
+        if (std::find(contact_indices_.begin(), contact_indices_.end(), f) != contact_indices_.end()) {
+            thumbnails_.push_back(downsample2(frame_image_));
+            char text[64];
+            std::snprintf(text, sizeof text, "frame %d  t = %.2f s", f, rec.time);
+            if (text_width(text) + 3 > thumbnails_.back().width)  // a small tile: the short form
+                std::snprintf(text, sizeof text, "%d %.1fs", f, rec.time);
+            label(thumbnails_.back(), text, 2);
+        }
+        timers_.png += ms_since(t);
+    }
+    if (run_.export_meshes) {
+        auto t = Clock::now();
+        write_file_atomic((out_ / "meshes" / frame_name(f, "obj")).string(),
+                          obj_text(world_, world_normals_, kept_triangles(mesh_.indices, burnt_)));
+        timers_.meshes += ms_since(t);
+    }
+    if (animation_->wants(f)) {
+        auto t = Clock::now();
+        for (std::size_t i = 0; i < nv_; ++i)
+            export_colors_[i] = export_color(colors_[i].albedo, colors_[i].emission, burnt_[i]);
+        animation_->add_frame(f, world_, export_colors_, burnt_);
+        timers_.animation += ms_since(t);
+    }
+}
+
+RunResult SceneRun::finish() {
+    auto note = [&](const std::string& what, const std::string& text) {
+        totals_.outputs[what] = {{"written", false}, {"note", text}};
+        totals_.notes.push_back(text);
+        std::fprintf(stderr, "simffd: note: %s\n", text.c_str());
+    };
+    auto written = [&](const std::string& what) { totals_.outputs[what] = {{"written", true}}; };
+    if (renderer_ && !thumbnails_.empty()) {
+        auto t = Clock::now();
+        write_png((out_ / "contact_sheet.png").string(), contact_sheet(thumbnails_, run_.contact_columns));
+        timers_.png += ms_since(t);
+        written("contact_sheet.png");
+    }
+    {
+        auto t = Clock::now();
+        nlohmann::json info = animation_->info();
+        animation_->write((out_ / "animation.glb").string());
+        animation_.reset();  // frees the stored frames
+        info["written"] = true;
+        totals_.outputs["animation.glb"] = info;
+        timers_.animation += ms_since(t);
+    }
+    write_file_atomic((out_ / "per_frame.csv").string(), per_frame_csv(result_.frames));
+    write_file_atomic((out_ / "plots.gp").string(), gnuplot_script(scene_.model == Model::match));
+    written("per_frame.csv");
+    {
+        auto t = Clock::now();
+        const ToolResult plots = draw_plots(out_);
+        if (plots.ran) written("plots.png"); else note("plots.png", plots.note);
+        timers_.plots += ms_since(t);
+    }
+    if (renderer_) {
+        auto t = Clock::now();
+        const ToolResult video = encode_video(out_, kFps);
+        if (video.ran) written("animation.mp4"); else note("animation.mp4", video.note);
+        timers_.video += ms_since(t);
     }
 
-    // ---- summary ------------------------------------------------------------------------
-    result.verify = worst;
-    const bool verify_ok = !(gpu && cpu) || worst.max() <= run.verify_tolerance;
-    if (context) validation_messages = std::max(validation_messages, context->validation_message_count());
-    const double total_ms = ms_since(t_start);
-
-    json per_frame = json::array();
-    std::size_t max_inverted = 0;
-    float worst_stretch = 1.0f;
-    for (const FrameRecord& r : result.frames) {
-        per_frame.push_back({{"frame", r.frame},
-                             {"time", r.time},
-                             {"tip_angle_deg", r.tip_angle_deg},
-                             {"tip_lift", r.tip_lift},
-                             {"max_lift", r.max_lift},
-                             {"max_stretch", r.max_stretch},
-                             {"inverted_tets", r.inverted_tets},
-                             {"max_temperature", r.max_temperature},
-                             {"burning_fraction", r.burning_fraction},
-                             {"charred_fraction", r.charred_fraction}});
-        max_inverted = std::max(max_inverted, r.inverted_tets);
-        worst_stretch = std::max(worst_stretch, r.max_stretch);
+    result_.verify = totals_.worst;
+    totals_.verified = gpu_ && cpu_;
+    totals_.verify_ok = !totals_.verified || totals_.worst.max() <= run_.verify_tolerance;
+    if (context_) validation_messages_ = std::max(validation_messages_, context_->validation_message_count());
+    totals_.validation_messages = validation_messages_;
+    totals_.backend = run_.backend;
+    totals_.vertices = nv_;
+    totals_.triangles = mesh_.indices.size() / 3;
+    totals_.cells = primary_->binding().lattice.cells;
+    totals_.lattice_vertices = primary_->binding().lattice.vertex_count();
+    totals_.simulated_seconds = sim_->time();
+    totals_.ignited = sim_->ever_ignited();
+    if (!totals_.ignited) {
+        totals_.notes.push_back("nothing ignited: no vertex ever reached the ignition temperature");
+        std::fprintf(stderr, "simffd: warning: nothing ignited (no vertex reached %g K); see ignition in the scene or --ignite\n",
+                     double(scene_.burn.ignition_temperature));
     }
-    const FrameRecord& last = result.frames.back();
-    const double steps = double(run.frames) * run.substeps;
-    json gpu_json = nullptr;
-    if (gpu_steps > 0)
-        gpu_json = {{"average", gpu_time_sum.average_ms / gpu_steps},
-                    {"deform", gpu_time_sum.deform_ms / gpu_steps},
-                    {"relax", gpu_time_sum.relax_ms / gpu_steps},
-                    {"apply", gpu_time_sum.apply_ms / gpu_steps},
-                    {"total", gpu_time_sum.total_ms / gpu_steps}};
-    json& sj = result.summary;
-    sj["simffd_version"] = version_string();
-    sj["scene"] = scene_to_json(scene);
-    sj["device"] = device;
-    sj["backend"] = run.backend;
-    sj["mesh"] = {{"vertices", nv},
-                  {"triangles", mesh.indices.size() / 3},
-                  {"source", scene.mesh.file.empty() ? "builtin" : scene.mesh.file}};
-    sj["lattice"] = {{"cells", {lattice.cells.x, lattice.cells.y, lattice.cells.z}},
-                     {"vertices", lattice.vertex_count()}};
-    sj["frames"] = run.frames;
-    sj["steps"] = steps;
-    sj["simulated_seconds"] = sim.time();
-    sj["timings_ms"] = {
-        {"total", total_ms},
-        {"burn", timers.burn},
-        {"deform", timers.deform},
-        {"render", timers.render},
-        {"readback", timers.readback},
-        {"verify_cpu", timers.verify},
-        {"png", timers.png},
-        {"meshes", timers.meshes},
-        {"gpu_per_step", gpu_json}};
-    sj["verify"] = {{"enabled", bool(gpu && cpu)},
-                    {"tolerance", run.verify_tolerance},
-                    {"max_error", (gpu && cpu) ? worst.to_json() : json(nullptr)},
-                    {"passed", verify_ok}};
-    sj["inverted_tets"] = {{"max", max_inverted}, {"final", last.inverted_tets}};
-    sj["worst_stretch"] = worst_stretch;
-    sj["validation_messages"] = validation_messages;
-    sj["final"] = {{"tip_angle_deg", last.tip_angle_deg},
-                   {"tip_lift", last.tip_lift},
-                   {"max_lift", last.max_lift},
-                   {"charred_fraction", last.charred_fraction}};
-    sj["per_frame"] = per_frame;
-    write_file_atomic((out / "summary.json").string(), sj.dump(2) + "\n");
+    totals_.total_ms = ms_since(t_start_);
+    result_.summary = make_summary(scene_, result_, totals_);
+    write_file_atomic((out_ / "summary.json").string(), result_.summary.dump(2) + "\n");
+    out_dir_.commit();
 
-    if (!hooks.quiet) {
-        std::fprintf(stderr,
-                     "simffd: %d frames (%s, %s backend, %zu vertices) in %.2f s\n"
-                     "  per frame: burn %.1f ms, deform %.1f ms, render %.1f ms, png %.1f ms\n",
-                     run.frames, device.c_str(), run.backend.c_str(), nv, total_ms / 1000.0,
-                     timers.burn / run.frames, timers.deform / run.frames,
-                     timers.render / run.frames, timers.png / run.frames);
-        if (gpu_steps > 0)
-            std::fprintf(stderr,
-                         "  device per step: average %.3f, deform %.3f, relax %.3f, apply %.3f ms\n",
-                         gpu_time_sum.average_ms / gpu_steps, gpu_time_sum.deform_ms / gpu_steps,
-                         gpu_time_sum.relax_ms / gpu_steps, gpu_time_sum.apply_ms / gpu_steps);
-        std::fprintf(stderr, "  final tip angle %.1f deg, max lift %.3f, worst stretch %.3f, inverted tets %zu\n",
-                     last.tip_angle_deg, last.max_lift, worst_stretch, max_inverted);
-        if (gpu && cpu)
-            std::fprintf(stderr,
-                         "  verify (max rel. GPU-CPU error): faces %.2e drive %.2e state %.2e lattice %.2e "
-                         "relaxed %.2e positions %.2e normals %.2e -> %s (tolerance %.1e)\n",
-                         worst.face_values, worst.drive, worst.state, worst.lattice_deformed,
-                         worst.lattice_relaxed, worst.positions, worst.normals,
-                         verify_ok ? "ok" : "FAILED", run.verify_tolerance);
-        std::fprintf(stderr, "  output: %s\n", out.string().c_str());
+    if (!hooks_.quiet) print_report(scene_, result_, totals_, out_dir_.final_dir().string());
+    result_.exit_code = totals_.verify_ok ? 0 : 3;
+    return std::move(result_);
+}
+
+}  // namespace
+
+RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
+    validate_scene(scene);
+    SceneRun r(scene, hooks);
+    for (int f = 0; f < scene.run.frames; ++f) {
+        r.step_frame();
+        r.record_frame(f);
+        if (hooks.progress) hooks.progress(f + 1, scene.run.frames);
     }
-    result.exit_code = verify_ok ? 0 : 3;
-    return result;
+    return r.finish();
 }
 
 }  // namespace simffd::app

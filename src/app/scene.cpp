@@ -45,6 +45,7 @@ Scene builtin_scene(const std::string& name) {
         p.alpha = 0.002f;
         p.beta = 2.5f;
         s.deformer.relax.iterations = 128;
+        s.deformer.padding = 0.03f;  // a thicker lattice: hinge creases invert no tetrahedra
         s.camera.azimuth_deg = -60.0f;
         s.camera.elevation_deg = 40.0f;
         s.camera.margin = 1.25f;
