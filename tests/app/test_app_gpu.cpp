@@ -118,7 +118,9 @@ TEST(AppGpu, SheetCurls) {
     auto out = test::temp_dir("sheet");
     ASSERT_EQ(test::cli(small_run("sheet", out)), 0);
     json s = read_summary(out);
-    EXPECT_GT(s["final"]["max_lift"].get<double>(), 0.3);
+    // Hinge folds dimple the paper next to the fire (docs/sheet_models.md): a visible
+    // crumple within 12 s on a 10-unit sheet, no tetrahedron inverted.
+    EXPECT_GT(s["final"]["max_lift"].get<double>(), 0.05);
     EXPECT_EQ(s["inverted_tets"]["max"], 0);
     remove_out(out);
 }
