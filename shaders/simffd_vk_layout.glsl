@@ -14,13 +14,25 @@ const int SIMFFD_SPEC_WORKGROUP_SIZE = 0;
 // Binding of the parameter block (a uniform buffer) in every kernel that reads it.
 const int SIMFFD_BINDING_PARAMS = 0;
 
-// average.comp — per proxy face, gathered over its CSR bin entries (DESIGN §3).
-const int SIMFFD_AVERAGE_FACE_OFFSETS = 1;  // uint[face_count + 1]
+// average.comp — level 1 of the per-face averaging (DESIGN §3): one workgroup of
+// SIMFFD_AVERAGE_LANES invocations per block of the bin table (simffd::FaceBins), one
+// chunk of the bin tables per dispatch.
+const int SIMFFD_AVERAGE_BLOCK_STARTS = 1;  // uint[blocks + 1]: first entry of each block
 const int SIMFFD_AVERAGE_BIN_ENTRIES = 2;   // uvec4 (triangle, v0, v1, v2), one chunk
 const int SIMFFD_AVERAGE_BIN_AREAS = 3;     // float, one chunk
 const int SIMFFD_AVERAGE_TEMPERATURE = 4;   // float per vertex or triangle
 const int SIMFFD_AVERAGE_PYROLYSIS = 5;     // float per vertex or triangle
-const int SIMFFD_AVERAGE_FACE_VALUES = 6;   // vec4 per face: running sums, then means
+const int SIMFFD_AVERAGE_BLOCK_SUMS = 6;    // vec4 per block: (Σ A·T, Σ A·dP/dt, Σ A, 0)
+
+// average_faces.comp — level 2: one workgroup per proxy face over its block sums.
+const int SIMFFD_AVERAGE_FACES_BLOCK_OFFSETS = 1;  // uint[face_count + 1]: blocks per face
+const int SIMFFD_AVERAGE_FACES_BLOCK_SUMS = 2;     // vec4 per block
+const int SIMFFD_AVERAGE_FACES_FACE_VALUES = 3;    // vec4 per face: the means
+
+// The reduction's shape, simffd::kAverageLanes / kAverageBlock (binding.hpp): both
+// averaging kernels run with this workgroup size; a block holds at most BLOCK entries.
+const uint SIMFFD_AVERAGE_LANES = 64u;
+const uint SIMFFD_AVERAGE_BLOCK = 256u;
 
 // drive.comp — per cell D and the accumulated state (DESIGN §4, §5).
 const int SIMFFD_DRIVE_FACE_VALUES = 1;     // vec4 per face
@@ -107,14 +119,16 @@ const int SIMFFD_MODEL_MATCH = 0;
 const int SIMFFD_MODEL_SHEET = 1;
 
 struct AveragePush {
-    uint face_count;
-    uint entry_begin;         // first CSR entry of this chunk
-    uint entry_end;           // one past its last
+    uint block_begin;         // first block of this chunk
+    uint block_count;         // blocks in this chunk (one workgroup each)
+    uint entry_begin;         // first CSR entry of this chunk's bin bindings
     uint per_triangle;        // fields per triangle (1) or per vertex (0)
     uint temperature_base;    // first element of the temperature array in its binding
     uint pyrolysis_base;
-    uint first_chunk;         // 1: start the sums from zero
-    uint last_chunk;          // 1: turn the sums into means
+};
+
+struct AverageFacesPush {
+    uint face_count;
 };
 
 struct DrivePush {

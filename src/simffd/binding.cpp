@@ -59,14 +59,37 @@ FaceBins bin_triangles(const MeshView& mesh, const Lattice& l, Model model) {
     for (std::size_t f = 0; f < faces; ++f) bins.offsets[f + 1] += bins.offsets[f];
     bins.triangles.resize(bins.offsets[faces]);
     bins.areas.resize(bins.offsets[faces]);
+    bins.corners.resize(bins.offsets[faces]);
     std::vector<std::uint32_t> fill(bins.offsets.begin(), bins.offsets.end() - 1);
     for (std::size_t t = 0; t < tris; ++t) {  // ascending triangle order within each face
         if (face[t] < 0) continue;
         std::uint32_t slot = fill[std::size_t(face[t])]++;
         bins.triangles[slot] = std::uint32_t(t);
         bins.areas[slot] = area[t];
+        bins.corners[slot] = {mesh.indices[3 * t], mesh.indices[3 * t + 1], mesh.indices[3 * t + 2]};
     }
+    build_average_blocks(bins);
     return bins;
+}
+
+void build_average_blocks(FaceBins& bins) {
+    const std::size_t faces = bins.face_count();
+    bins.block_starts.clear();
+    bins.block_offsets.assign(faces + 1, 0);
+    for (std::size_t f = 0; f < faces; ++f) {
+        for (std::uint32_t e = bins.offsets[f]; e < bins.offsets[f + 1];
+             e = std::min(bins.offsets[f + 1], (e / kAverageBlock + 1) * kAverageBlock))
+            bins.block_starts.push_back(e);
+        bins.block_offsets[f + 1] = std::uint32_t(bins.block_starts.size());
+    }
+    bins.block_starts.push_back(faces ? bins.offsets[faces] : 0);
+}
+
+std::uint32_t FaceBins::max_face_blocks() const {
+    std::uint32_t most = 0;
+    for (std::size_t f = 0; f + 1 < block_offsets.size(); ++f)
+        most = std::max(most, block_offsets[f + 1] - block_offsets[f]);
+    return most;
 }
 
 Springs build_springs(const Lattice& l) {

@@ -22,14 +22,40 @@ enum MatchSide : int { kPlusX = 0, kMinusX = 1, kPlusY = 2, kMinusY = 3 };
 enum SheetSide : int { kTop = 0, kBottom = 1 };
 std::size_t proxy_face_count(const Lattice& lattice, Model model);
 
+// The fixed reduction order of the per-face averaging (DESIGN §3), the same on both
+// backends: the face-sorted entry table is cut into blocks at every face boundary and at
+// every multiple of kAverageBlock entries, so a block holds at most kAverageBlock entries
+// of one face. A block is summed by kAverageLanes lanes (lane i takes entries
+// begin + i, begin + i + kAverageLanes, ... in that order, at most
+// kAverageBlock / kAverageLanes of them) and then by a fixed pairwise tree over the lanes
+// (lane i += lane i + s for s = kAverageLanes/2, ..., 1). A face's block sums are reduced
+// the same way: lane i sums blocks i, i + kAverageLanes, ... in order, then the tree.
+inline constexpr std::uint32_t kAverageLanes = 64;
+inline constexpr std::uint32_t kAverageBlock = 256;
+static_assert(kAverageBlock % kAverageLanes == 0 && kAverageBlock <= 1024);
+
 // CSR: the triangles of face f are triangles[offsets[f] .. offsets[f+1]), in ascending
-// order, with their rest-space areas in areas[] at the same positions.
+// order, with their rest-space areas in areas[] and their vertex indices in corners[] at
+// the same positions. Blocks (above): block b covers entries [block_starts[b],
+// block_starts[b+1]); face f owns blocks block_offsets[f] .. block_offsets[f+1] (none
+// when it is empty).
 struct FaceBins {
     std::vector<std::uint32_t> offsets;
     std::vector<std::uint32_t> triangles;
     std::vector<float> areas;
+    std::vector<glm::uvec3> corners;
+    std::vector<std::uint32_t> block_starts;   // block_count() + 1
+    std::vector<std::uint32_t> block_offsets;  // face_count() + 1
     std::size_t face_count() const { return offsets.empty() ? 0 : offsets.size() - 1; }
+    std::size_t block_count() const { return block_starts.empty() ? 0 : block_starts.size() - 1; }
+    // The most blocks any one face has (what one lane of the second level loops over is
+    // ceil(this / kAverageLanes)).
+    std::uint32_t max_face_blocks() const;
 };
+
+// Cuts the entries of `bins` into blocks (fills block_starts and block_offsets from
+// offsets); bin_triangles calls it.
+void build_average_blocks(FaceBins& bins);
 
 // Assign every triangle once to a proxy face (cylindrical map for the match, orthogonal for
 // the sheet; end caps and rims left out), DESIGN §3. The mesh must be valid.

@@ -1,6 +1,7 @@
 #include <simffd/fields.hpp>
 
 #include <algorithm>
+#include <cstdint>
 #include <string>
 
 #include <simffd/detail/parallel.hpp>
@@ -23,29 +24,50 @@ void validate_fields(const FieldsView& fields, const MeshView& mesh) {
 
 namespace {
 
-// One face's sum, in CSR order: simffd_face_accumulate is the sequential chain the GPU
-// runs too. (Forming the triangle values a block ahead of the chain, with or without
-// software prefetch, and interleaving several faces were both measured slower.)
+// The fixed pairwise tree over the lanes of one block or face (FaceBins): the same adds
+// in the same order as the shared-memory tree of shaders/average_blocks.comp and
+// average_faces.comp, so both backends round alike.
+glm::vec3 lane_tree(glm::vec3 (&lanes)[kAverageLanes]) {
+    for (std::uint32_t s = kAverageLanes / 2; s > 0; s /= 2)
+        for (std::uint32_t i = 0; i < s; ++i) lanes[i] = lanes[i] + lanes[i + s];
+    return lanes[0];
+}
+
+// One block's (Σ A·T, Σ A·dP/dt, Σ A) over its finite triangles. Lane i takes entries
+// begin + i + k·kAverageLanes for k = 0, 1, ...: walking the entries in order visits each
+// lane's entries in that same order. simffd_face_accumulate drops no-data triangles.
 template <bool PerVertex>
-glm::vec4 face_value(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
-                     std::size_t f) {
-    glm::vec3 sum(0.0f);
-    for (std::uint32_t e = bins.offsets[f]; e < bins.offsets[f + 1]; ++e) {
-        const std::uint32_t t = bins.triangles[e];
+glm::vec3 block_sum(const FaceBins& bins, const FieldsView& fields, std::uint32_t begin,
+                    std::uint32_t end) {
+    glm::vec3 lanes[kAverageLanes];
+    for (glm::vec3& l : lanes) l = glm::vec3(0.0f);
+    const float* const T = fields.temperature;
+    const float* const P = fields.pyrolysis_rate;
+    for (std::uint32_t e = begin, lane = 0; e < end; ++e, lane = (lane + 1) % kAverageLanes) {
         float temperature, rate;
         if constexpr (PerVertex) {
-            const std::uint32_t* tri = mesh.indices + 3 * std::size_t(t);
-            temperature = shared::simffd_triangle_value(fields.temperature[tri[0]], fields.temperature[tri[1]],
-                                                        fields.temperature[tri[2]]);
-            rate = shared::simffd_triangle_value(fields.pyrolysis_rate[tri[0]], fields.pyrolysis_rate[tri[1]],
-                                                 fields.pyrolysis_rate[tri[2]]);
+            const glm::uvec3 c = bins.corners[e];
+            temperature = shared::simffd_triangle_value(T[c.x], T[c.y], T[c.z]);
+            rate = shared::simffd_triangle_value(P[c.x], P[c.y], P[c.z]);
         } else {
-            temperature = fields.temperature[t];
-            rate = fields.pyrolysis_rate[t];
+            const std::uint32_t t = bins.triangles[e];
+            temperature = T[t];
+            rate = P[t];
         }
-        sum = shared::simffd_face_accumulate(sum, bins.areas[e], temperature, rate);
+        lanes[lane] = shared::simffd_face_accumulate(lanes[lane], bins.areas[e], temperature, rate);
     }
-    return shared::simffd_face_mean(sum);
+    return lane_tree(lanes);
+}
+
+// A face's mean from its blocks' sums: lane i sums blocks i, i + kAverageLanes, ... in
+// order, then the tree.
+glm::vec4 face_mean(const std::vector<glm::vec3>& block_sums, std::uint32_t begin,
+                    std::uint32_t end) {
+    glm::vec3 lanes[kAverageLanes];
+    for (glm::vec3& l : lanes) l = glm::vec3(0.0f);
+    for (std::uint32_t b = begin, lane = 0; b < end; ++b, lane = (lane + 1) % kAverageLanes)
+        lanes[lane] = lanes[lane] + block_sums[b];
+    return shared::simffd_face_mean(lane_tree(lanes));
 }
 
 }  // namespace
@@ -57,19 +79,22 @@ void average_faces(const FaceBins& bins, const MeshView& mesh, const FieldsView&
     const std::size_t faces = bins.face_count();
     face_values.assign(faces, glm::vec4(0.0f));
     if (faces == 0) return;
-    // Split by triangles, not faces (their sizes differ widely): the chunk [b, e) of bin
-    // entries owns the faces whose lists start in it; the last chunk also owns the empty
-    // faces at the end.
-    const std::size_t entries = bins.offsets[faces];
-    const auto first_face_at = [&](std::size_t entry) {
-        return std::size_t(std::lower_bound(bins.offsets.begin(), bins.offsets.begin() + std::ptrdiff_t(faces),
-                                            std::uint32_t(entry)) - bins.offsets.begin());
-    };
-    detail::parallel_for(std::max<std::size_t>(entries, 1), threads, [&](std::size_t b, std::size_t e) {
-        const std::size_t f_end = e >= entries ? faces : first_face_at(e);
-        for (std::size_t f = first_face_at(b); f < f_end; ++f)
-            face_values[f] = per_vertex ? face_value<true>(bins, mesh, fields, f)
-                                        : face_value<false>(bins, mesh, fields, f);
+    if (per_vertex && bins.corners.size() != bins.triangles.size())
+        throw Error("average_faces: the bins have no vertex indices (build them with bin_triangles)");
+    if (bins.block_offsets.size() != faces + 1)
+        throw Error("average_faces: the bins have no blocks (call build_average_blocks)");
+    // Every block is a pure function of its entries, every face of its blocks' sums, so
+    // the split over threads cannot change a bit.
+    const std::size_t blocks = bins.block_count();
+    std::vector<glm::vec3> block_sums(blocks);
+    detail::parallel_for(blocks, threads, 16, [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k)
+            block_sums[k] = per_vertex ? block_sum<true>(bins, fields, bins.block_starts[k], bins.block_starts[k + 1])
+                                       : block_sum<false>(bins, fields, bins.block_starts[k], bins.block_starts[k + 1]);
+    });
+    detail::parallel_for(faces, threads, 1024, [&](std::size_t b, std::size_t e) {
+        for (std::size_t f = b; f < e; ++f)
+            face_values[f] = face_mean(block_sums, bins.block_offsets[f], bins.block_offsets[f + 1]);
     });
 }
 

@@ -29,10 +29,10 @@ struct FieldsView {
 void validate_fields(const FieldsView& fields, const MeshView& mesh);
 
 // Per proxy face (T, dP/dt, total area, 0): the area-weighted means; area 0 marks an empty
-// face (T and dP/dt are then 0). Gathers in the fixed CSR order, so it is deterministic.
-// Faces are split over `threads` threads (0: hardware concurrency) by their triangle
-// counts; each face is summed by one thread in CSR order, so the result does not depend on
-// the count.
+// face (T and dP/dt are then 0). Sums in the fixed order of FaceBins' blocks (a lane
+// split and a pairwise tree per block, then the same per face: binding.hpp), exactly the
+// additions the Vulkan kernels make, so it is deterministic and independent of `threads`
+// (0: hardware concurrency), which only splits the blocks and faces between threads.
 void average_faces(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
                    std::vector<glm::vec4>& face_values, int threads = 0);
 

@@ -6,6 +6,7 @@
 // diagonal, a cell boundary, the 0.5 rim limit) are not checked for their bin.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 
@@ -301,4 +302,135 @@ TEST(Averaging, ValidateFields) {
     std::vector<float> Tt(v.triangle_count(), 600.0f), Pt(v.triangle_count(), 0.01f);
     EXPECT_NO_THROW(validate_fields({Tt.data(), Pt.data(), Tt.size(), FieldDomain::per_triangle}, v));
     error_message([&] { validate_fields({T.data(), P.data(), T.size(), FieldDomain::per_triangle}, v); });
+}
+
+// ---------------------------------------------------------------------------------------
+// The fixed reduction order (FaceBins' blocks, binding.hpp)
+
+namespace {
+
+// Per face, the area-weighted means in double precision, straight from the spec.
+std::vector<glm::dvec3> reference_means(const FaceBins& b, const MeshView& v, const std::vector<float>& T,
+                                        const std::vector<float>& P) {
+    std::vector<glm::dvec3> out(b.face_count(), glm::dvec3(0.0));
+    for (std::size_t f = 0; f < b.face_count(); ++f) {
+        glm::dvec3 sum(0.0);
+        for (std::uint32_t e = b.offsets[f]; e < b.offsets[f + 1]; ++e) {
+            const std::uint32_t* tri = v.indices + 3 * std::size_t(b.triangles[e]);
+            const double t = (double(T[tri[0]]) + T[tri[1]] + T[tri[2]]) / 3.0;
+            const double p = (double(P[tri[0]]) + P[tri[1]] + P[tri[2]]) / 3.0;
+            if (!std::isfinite(t) || !std::isfinite(p)) continue;
+            sum += glm::dvec3(b.areas[e] * t, b.areas[e] * p, b.areas[e]);
+        }
+        out[f] = sum.z > 0 ? glm::dvec3(sum.x / sum.z, sum.y / sum.z, sum.z) : glm::dvec3(0.0);
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST(AveragingOrder, BlocksCutAtFacesAndMultiplesOfTheBlockSize) {
+    Mesh m = make_matchstick(60000);
+    MeshView v = m.view();
+    FaceBins b = bin_triangles(v, fit_match_lattice(v, 20), Model::match);
+    ASSERT_EQ(b.block_offsets.size(), b.face_count() + 1);
+    ASSERT_EQ(b.block_starts.back(), b.triangles.size());
+    ASSERT_EQ(b.corners.size(), b.triangles.size());
+    std::uint32_t longest = 0;
+    for (std::size_t f = 0; f < b.face_count(); ++f) {
+        const std::uint32_t first = b.block_offsets[f], last = b.block_offsets[f + 1];
+        if (b.offsets[f] == b.offsets[f + 1]) {
+            EXPECT_EQ(first, last) << "empty face " << f << " has blocks";
+            continue;
+        }
+        ASSERT_LT(first, last);
+        EXPECT_EQ(b.block_starts[first], b.offsets[f]);
+        EXPECT_EQ(b.block_starts[last], b.offsets[f + 1]);
+        for (std::uint32_t k = first; k < last; ++k) {
+            const std::uint32_t begin = b.block_starts[k], end = b.block_starts[k + 1];
+            ASSERT_LT(begin, end);
+            longest = std::max(longest, end - begin);
+            // No block crosses a multiple of kAverageBlock (bin chunks start at such
+            // multiples, so a block never spans two GPU dispatches).
+            EXPECT_EQ(begin / kAverageBlock, (end - 1) / kAverageBlock);
+        }
+    }
+    // The serial bound of the GPU kernels: a lane loops over at most 4 entries per block
+    // and over ceil(blocks / lanes) block sums per face.
+    EXPECT_LE(longest, kAverageBlock);
+    EXPECT_LE((longest + kAverageLanes - 1) / kAverageLanes, 4u);
+    EXPECT_GT(b.max_face_blocks(), 1u);
+    EXPECT_LE((b.max_face_blocks() + kAverageLanes - 1) / kAverageLanes, 1024u);
+}
+
+TEST(AveragingOrder, AgreesWithDoublePrecisionOnALargeMeshWithNoData) {
+    Mesh m = make_matchstick(200000);
+    MeshView v = m.view();
+    FaceBins b = bin_triangles(v, fit_match_lattice(v, 20), Model::match);
+    Rng rng(11);
+    std::vector<float> T(v.vertex_count), P(v.vertex_count);
+    for (std::size_t i = 0; i < T.size(); ++i) {
+        T[i] = rng.uni(300, 1200);
+        P[i] = rng.uni(0, 0.05f);
+        if (rng.uni() < 0.01f) T[i] = kNaN;
+        if (rng.uni() < 0.01f) P[i] = kInf;
+    }
+    std::vector<glm::vec4> f;
+    average_faces(b, v, {T.data(), P.data(), T.size(), FieldDomain::per_vertex}, f);
+    const std::vector<glm::dvec3> want = reference_means(b, v, T, P);
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        // Pairwise sums of ~10^4 positive terms: well within 1e-6 relative.
+        EXPECT_NEAR(f[i].x, want[i].x, 1e-6 * std::abs(want[i].x) + 1e-6) << "face " << i;
+        EXPECT_NEAR(f[i].y, want[i].y, 1e-6 * std::abs(want[i].y) + 1e-12) << "face " << i;
+        EXPECT_NEAR(f[i].z, want[i].z, 1e-6 * want[i].z) << "face " << i;
+    }
+}
+
+TEST(AveragingOrder, EmptyFacesAndAllNoDataFacesAreEmpty) {
+    Mesh m = make_sheet(20000);
+    MeshView v = m.view();
+    FaceBins b = bin_triangles(v, fit_sheet_lattice(v, 8, 8), Model::sheet);
+    std::vector<float> T(v.vertex_count, 800.0f), P(v.vertex_count, 0.01f);
+    // Every vertex of face 0's triangles is no data: the face is left empty.
+    for (std::uint32_t e = b.offsets[0]; e < b.offsets[1]; ++e)
+        for (int c = 0; c < 3; ++c) T[b.corners[e][c]] = kNaN;
+    std::vector<glm::vec4> f;
+    average_faces(b, v, {T.data(), P.data(), T.size(), FieldDomain::per_vertex}, f);
+    EXPECT_EQ(f[0], glm::vec4(0.0f));
+    std::size_t empty = 0;
+    for (std::size_t i = 1; i < f.size(); ++i) {
+        if (b.offsets[i] == b.offsets[i + 1]) {
+            EXPECT_EQ(f[i], glm::vec4(0.0f));
+            ++empty;
+        } else if (f[i].z > 0) {
+            EXPECT_NEAR(f[i].x, 800.0f, 1e-3f);
+        }
+    }
+    // A bin list without triangles on the way (an extra empty face in the middle).
+    FaceBins gap = b;
+    gap.offsets.insert(gap.offsets.begin() + 2, gap.offsets[2]);
+    build_average_blocks(gap);
+    EXPECT_EQ(gap.block_offsets[2], gap.block_offsets[3]);
+    (void)empty;
+}
+
+TEST(AveragingOrder, ThreadCountDoesNotChangeABit) {
+    Mesh m = make_matchstick(100000);
+    MeshView v = m.view();
+    FaceBins b = bin_triangles(v, fit_match_lattice(v, 20), Model::match);
+    Rng rng(5);
+    std::vector<float> T(v.vertex_count), P(v.vertex_count);
+    for (std::size_t i = 0; i < T.size(); ++i) {
+        T[i] = rng.uni(300, 1200);
+        P[i] = rng.uni(0, 0.05f);
+        if (rng.uni() < 0.02f) T[i] = kNaN;
+    }
+    std::vector<glm::vec4> one, two, seven;
+    const FieldsView fv{T.data(), P.data(), T.size(), FieldDomain::per_vertex};
+    average_faces(b, v, fv, one, 1);
+    average_faces(b, v, fv, two, 2);
+    average_faces(b, v, fv, seven, 7);
+    ASSERT_EQ(one.size(), two.size());
+    EXPECT_EQ(0, std::memcmp(one.data(), two.data(), one.size() * sizeof(glm::vec4)));
+    EXPECT_EQ(0, std::memcmp(one.data(), seven.data(), one.size() * sizeof(glm::vec4)));
 }

@@ -62,7 +62,7 @@ Scenario sheet_scenario(std::size_t vertices) {
     s.settings.model = Model::sheet;
     s.settings.sheet.cells_x = 12;
     s.settings.sheet.cells_y = 10;
-    s.settings.sheet.alpha = 2e-3f;
+    s.settings.sheet.alpha = 1.5e-3f;
     s.settings.relax.tau = 0.02f;
     s.settings.relax.iterations = 8;
     s.side = sheet_side;
@@ -113,6 +113,10 @@ StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, 
     return e;
 }
 
+bool is_lavapipe(const vk::Context& ctx) {
+    return ctx.device_name().find("llvmpipe") != std::string::npos;
+}
+
 void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
                 const vk::VulkanDeformerOptions& options = {}) {
     CpuDeformer cpu(s.mesh.view(), s.settings);
@@ -143,6 +147,12 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
         // order, so a few ulps of their magnitude.
         expect_close("face values", g.face_values, e.face_values,
                      glm::vec4(1e-3f, 1e-8f, 1e-6f * max_area, 0.0f));
+        // The averaging's reduction order is fixed and shared (FaceBins' blocks): on
+        // lavapipe, whose division is correctly rounded and which forms no fused
+        // multiply-adds under `precise`, the face values are the CPU's to the bit; other
+        // drivers may round OpFDiv within its 2.5 ulp, hence the tolerance above.
+        if (is_lavapipe(*ctx))
+            EXPECT_TRUE(same_bits(g.face_values, e.face_values)) << "face values not bit-exact";
         expect_close("drive", g.drive, e.drive, 1e-5f * drive_scale);
         expect_close("state", g.state, e.state, 1e-5f * state_scale);
         // Lattice stages and apply: 1e-5 of the object size (driver sin/cos/sqrt).

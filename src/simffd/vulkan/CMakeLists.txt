@@ -20,6 +20,7 @@ set(SIMFFD_SHADER_DIR ${PROJECT_SOURCE_DIR}/shaders)
 simffd_embed_spirv(simffd_vulkan
     SOURCES
         ${SIMFFD_SHADER_DIR}/average.comp
+        ${SIMFFD_SHADER_DIR}/average_faces.comp
         ${SIMFFD_SHADER_DIR}/drive.comp
         ${SIMFFD_SHADER_DIR}/match_lattice.comp
         ${SIMFFD_SHADER_DIR}/sheet_lattice.comp

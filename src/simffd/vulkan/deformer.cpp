@@ -28,6 +28,7 @@
 #include "resources.hpp"
 
 #include "apply_spv.h"
+#include "average_faces_spv.h"
 #include "average_spv.h"
 #include "drive_spv.h"
 #include "map_forward_spv.h"
@@ -202,14 +203,14 @@ struct VulkanDeformer::Impl {
     VkDeviceSize offset_alignment = 0;  // minStorageBufferOffsetAlignment
 
     // Kernels, created once.
-    std::unique_ptr<Kernel> average_kernel, drive_kernel, lattice_kernel, relax_kernel,
+    std::unique_ptr<Kernel> average_kernel, average_faces_kernel, drive_kernel, lattice_kernel, relax_kernel,
         stats_kernel, apply_kernel, forward_kernel, inverse_kernel;
 
     // Built once: parameters, mesh and binding tables.
-    Buffer params, face_offsets, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
+    Buffer params, block_starts, block_offsets, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
         spring_neighbours, spring_rest_lengths, pinned, edges, edge_rest_lengths, rest_vertices;
     // Per-step stage outputs; relaxed[(K−1)%2] holds the relaxed lattice.
-    Buffer face_values, drive, state, lattice_deformed, relaxed[2];
+    Buffer block_sums, face_values, drive, state, lattice_deformed, relaxed[2];
     Buffer field_staging, fields;  // host fields: staging → device, both arrays in one buffer
     VkDeviceSize pyrolysis_offset = 0;  // of the pyrolysis array within field_staging/fields
     Buffer stats;                       // host-visible: read by stats()
@@ -231,7 +232,7 @@ struct VulkanDeformer::Impl {
     VkDescriptorSet drive_set = VK_NULL_HANDLE, lattice_set = VK_NULL_HANDLE,
                     stats_set = VK_NULL_HANDLE;
     std::array<VkDescriptorSet, 3> relax_sets{};  // deformed→r0, r0→r1, r1→r0
-    std::vector<VkDescriptorSet> average_sets;
+    std::vector<VkDescriptorSet> average_sets;  // one per bin chunk, then the faces' set
     std::vector<gpu::AveragePush> average_pushes;
     std::vector<VkDescriptorSet> apply_sets;
     std::vector<gpu::ApplyPush> apply_pushes;
@@ -344,17 +345,19 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
         throw Error("VulkanDeformer: max_binding_bytes " + std::to_string(max_binding) +
                     " is below the smallest chunk (" + std::to_string(granule_bytes) + " bytes)");
     bin_chunks = split(entries, align_down(max_binding / kBinEntryBytes, kChunkGranule));
+    static_assert(gpu::SIMFFD_AVERAGE_LANES == kAverageLanes &&
+                  gpu::SIMFFD_AVERAGE_BLOCK == kAverageBlock, "one reduction order for both");
+    static_assert(kChunkGranule % gpu::SIMFFD_AVERAGE_BLOCK == 0,
+                  "bin chunks hold whole averaging blocks");
+    check_binding_size(binding.faces.block_count() * sizeof(glm::vec4), "the averaging block sums");
 
     create_kernels(options.workgroup_size);
 
     // The tables, in the layouts the kernels read (vec4 for vec3: std430 pads vec3 to 16).
     const gpu::GpuParams host_params = make_params(binding, settings);
     std::vector<glm::uvec4> host_entries(entries);
-    for (std::size_t e = 0; e < entries; ++e) {
-        const std::uint32_t t = binding.faces.triangles[e];
-        host_entries[e] = {t, rest.indices[3 * t], rest.indices[3 * t + 1],
-                           rest.indices[3 * t + 2]};
-    }
+    for (std::size_t e = 0; e < entries; ++e)
+        host_entries[e] = glm::uvec4(binding.faces.triangles[e], binding.faces.corners[e]);
     std::vector<glm::vec4> host_rest_lattice(lattice_vertices);
     for (std::size_t v = 0; v < lattice_vertices; ++v)
         host_rest_lattice[v] = v4(binding.rest_lattice[v]);
@@ -373,7 +376,8 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     params = Buffer(c, sizeof host_params,
                     VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
                     MemoryUse::device);
-    face_offsets = Buffer(c, bytes(binding.faces.offsets), kStorage, MemoryUse::device);
+    block_starts = Buffer(c, bytes(binding.faces.block_starts), kStorage, MemoryUse::device);
+    block_offsets = Buffer(c, bytes(binding.faces.block_offsets), kStorage, MemoryUse::device);
     bin_entries = Buffer(c, bytes(host_entries), kStorage, MemoryUse::device);
     bin_areas = Buffer(c, bytes(binding.faces.areas), kStorage, MemoryUse::device);
     rest_lattice = Buffer(c, bytes(host_rest_lattice), kStorage, MemoryUse::device);
@@ -386,6 +390,8 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     edge_rest_lengths = Buffer(c, bytes(sp.edge_rest_lengths), kStorage, MemoryUse::device);
     rest_vertices = Buffer(c, bytes(host_rest_vertices), kStorage, MemoryUse::device);
 
+    block_sums = Buffer(c, binding.faces.block_count() * sizeof(glm::vec4), kStorage,
+                        MemoryUse::device);
     face_values = Buffer(c, faces * sizeof(glm::vec4), kStorage, MemoryUse::device);
     drive = Buffer(c, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
     state = Buffer(c, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
@@ -402,7 +408,8 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
 
     const Upload uploads[] = {
         {&params, &host_params, sizeof host_params},
-        {&face_offsets, binding.faces.offsets.data(), bytes(binding.faces.offsets)},
+        {&block_starts, binding.faces.block_starts.data(), bytes(binding.faces.block_starts)},
+        {&block_offsets, binding.faces.block_offsets.data(), bytes(binding.faces.block_offsets)},
         {&bin_entries, host_entries.data(), bytes(host_entries)},
         {&bin_areas, binding.faces.areas.data(), bytes(binding.faces.areas)},
         {&rest_lattice, host_rest_lattice.data(), bytes(host_rest_lattice)},
@@ -439,11 +446,15 @@ VulkanDeformer::Impl::~Impl() {
 void VulkanDeformer::Impl::create_kernels(std::uint32_t wg) {
     using namespace gpu;
     auto make = [&](std::span<const std::uint32_t> spirv, std::uint32_t storage, std::uint32_t push,
-                    const char* name) {
-        return std::make_unique<Kernel>(*ctx, spirv, storage, push, wg, name);
+                    const char* name, std::uint32_t size = 0) {
+        return std::make_unique<Kernel>(*ctx, spirv, storage, push, size ? size : wg, name);
     };
-    average_kernel =
-        make(simffd_spv_average, SIMFFD_AVERAGE_FACE_VALUES, sizeof(AveragePush), "average");
+    // The averaging kernels' workgroup is the reduction's lane count, whatever `wg`.
+    average_kernel = make(simffd_spv_average, SIMFFD_AVERAGE_BLOCK_SUMS, sizeof(AveragePush),
+                          "average", SIMFFD_AVERAGE_LANES);
+    average_faces_kernel =
+        make(simffd_spv_average_faces, SIMFFD_AVERAGE_FACES_FACE_VALUES,
+             sizeof(AverageFacesPush), "average_faces", SIMFFD_AVERAGE_LANES);
     drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
     lattice_kernel = binding.model == Model::match
                          ? make(simffd_spv_match_lattice, SIMFFD_LATTICE_DEFORMED,
@@ -538,35 +549,44 @@ void VulkanDeformer::Impl::build_average_sets() {
                                                   : bind_field(device_fields.pyrolysis_rate,
                                                                device_fields.pyrolysis_rate_offset);
 
-    DescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()), 6);
+    DescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()) + 1, 6);
     std::vector<VkDescriptorSet> sets;
     std::vector<gpu::AveragePush> pushes;
     {
+        const std::vector<std::uint32_t>& starts = binding.faces.block_starts;
+        const std::size_t blocks = binding.faces.block_count();
         for (std::size_t c = 0; c < bin_chunks.size(); ++c) {
             const Chunk& chunk = bin_chunks[c];
             VkDescriptorSet set = allocate_set(device, pool, *average_kernel);
             const VkDeviceSize n =
                 std::max<VkDeviceSize>(chunk.count, 1);  // empty tables bind one element
             const BufferRange bindings[] = {
-                whole(face_offsets),
+                whole(block_starts),
                 {bin_entries.handle(), chunk.first * kBinEntryBytes, n * kBinEntryBytes},
                 {bin_areas.handle(), chunk.first * sizeof(float), n * sizeof(float)},
                 temperature.range,
                 pyrolysis.range,
-                whole(face_values)};
+                whole(block_sums)};
             detail::write_set(device, set, whole(params), bindings);
+            // The chunk's blocks: those starting within its entries.
+            const auto first_block_at = [&](std::uint32_t entry) {
+                return std::uint32_t(std::lower_bound(starts.begin(), starts.begin() + blocks, entry) -
+                                     starts.begin());
+            };
             gpu::AveragePush push{};
-            push.face_count = std::uint32_t(binding.faces.face_count());
+            push.block_begin = first_block_at(chunk.first);
+            push.block_count = first_block_at(chunk.first + chunk.count) - push.block_begin;
             push.entry_begin = chunk.first;
-            push.entry_end = chunk.first + chunk.count;
             push.per_triangle = per_triangle ? 1u : 0u;
             push.temperature_base = temperature.base;
             push.pyrolysis_base = pyrolysis.base;
-            push.first_chunk = c == 0 ? 1u : 0u;
-            push.last_chunk = c + 1 == bin_chunks.size() ? 1u : 0u;
             sets.push_back(set);
             pushes.push_back(push);
         }
+        VkDescriptorSet set = allocate_set(device, pool, *average_faces_kernel);
+        const BufferRange bindings[] = {whole(block_offsets), whole(block_sums), whole(face_values)};
+        detail::write_set(device, set, whole(params), bindings);
+        sets.push_back(set);
     }
     average_pool = std::move(pool);
     average_sets = std::move(sets);
@@ -625,11 +645,14 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
 }
 
 void VulkanDeformer::Impl::record_average(VkCommandBuffer cmd) const {
-    for (std::size_t c = 0; c < average_sets.size(); ++c) {
-        if (c > 0) detail::barrier_compute_to_compute(cmd);  // the running sums carry over
+    // Level 1: the chunks write disjoint block sums, so they need no barrier between them.
+    for (std::size_t c = 0; c < average_pushes.size(); ++c)
         average_kernel->dispatch(cmd, average_sets[c], &average_pushes[c],
-                                 average_pushes[c].face_count);
-    }
+                                 average_pushes[c].block_count * gpu::SIMFFD_AVERAGE_LANES);
+    detail::barrier_compute_to_compute(cmd);
+    const gpu::AverageFacesPush push{std::uint32_t(binding.faces.face_count())};
+    average_faces_kernel->dispatch(cmd, average_sets.back(), &push,
+                                   push.face_count * gpu::SIMFFD_AVERAGE_LANES);
 }
 
 void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
