@@ -43,18 +43,25 @@ glm::vec3 block_sum(const FaceBins& bins, const FieldsView& fields, std::uint32_
     for (glm::vec3& l : lanes) l = glm::vec3(0.0f);
     const float* const T = fields.temperature;
     const float* const P = fields.pyrolysis_rate;
-    for (std::uint32_t e = begin, lane = 0; e < end; ++e, lane = (lane + 1) % kAverageLanes) {
-        float temperature, rate;
-        if constexpr (PerVertex) {
-            const glm::uvec3 c = bins.corners[e];
-            temperature = shared::simffd_triangle_value(T[c.x], T[c.y], T[c.z]);
-            rate = shared::simffd_triangle_value(P[c.x], P[c.y], P[c.z]);
-        } else {
-            const std::uint32_t t = bins.triangles[e];
-            temperature = T[t];
-            rate = P[t];
+    // Row k of the block is entries begin + k·kAverageLanes + i, i the lane: rows in order
+    // give each lane its entries in order. The triangle values of a row are formed first
+    // (independent gathers), then added lane by lane.
+    float t[kAverageLanes], p[kAverageLanes];
+    for (std::uint32_t row = begin; row < end; row += kAverageLanes) {
+        const std::uint32_t n = std::min(kAverageLanes, end - row);
+        for (std::uint32_t i = 0; i < n; ++i) {
+            if constexpr (PerVertex) {
+                const glm::uvec3 c = bins.corners[row + i];
+                t[i] = shared::simffd_triangle_value(T[c.x], T[c.y], T[c.z]);
+                p[i] = shared::simffd_triangle_value(P[c.x], P[c.y], P[c.z]);
+            } else {
+                const std::uint32_t tri = bins.triangles[row + i];
+                t[i] = T[tri];
+                p[i] = P[tri];
+            }
         }
-        lanes[lane] = shared::simffd_face_accumulate(lanes[lane], bins.areas[e], temperature, rate);
+        for (std::uint32_t i = 0; i < n; ++i)
+            lanes[i] = shared::simffd_face_accumulate(lanes[i], bins.areas[row + i], t[i], p[i]);
     }
     return lane_tree(lanes);
 }

@@ -153,7 +153,12 @@ struct VulkanDeformerOptions {
     // maxStorageBufferRange (128 MiB on lavapipe, 4 GiB on most desktop GPUs); a smaller
     // value caps it, so tests exercise the chunked path on small meshes.
     VkDeviceSize max_binding_bytes = 0;
-    std::uint32_t workgroup_size = 64;  // local_size_x of every kernel
+    std::uint32_t workgroup_size = 64;  // local_size_x of every kernel (but the averaging's)
+    // The renderer's pipeline cache, used when simffd creates its compute pipelines (once,
+    // in the constructor), so they load from and add to it; VK_NULL_HANDLE: none. simffd
+    // does not keep it: it may be destroyed once the constructor has returned. The caller
+    // synchronizes access to it (Vulkan's rule for pipeline caches).
+    VkPipelineCache pipeline_cache = VK_NULL_HANDLE;
 };
 
 // The Vulkan backend: the same stages, inputs and per-stage outputs as simffd::CpuDeformer.
@@ -169,6 +174,9 @@ public:
     // every pipeline. The output goes to an internal buffer until set_output() is called.
     VulkanDeformer(std::shared_ptr<Context> context, const MeshView& mesh,
                    const DeformerSettings& settings, const VulkanDeformerOptions& options = {});
+    // Waits for nothing: simffd's own submissions are complete when its calls return; work
+    // the caller submitted with record()'s command buffers must have completed (simffd
+    // never calls vkDeviceWaitIdle, the device may be busy with the renderer's work).
     ~VulkanDeformer() override;
     VulkanDeformer(const VulkanDeformer&) = delete;
     VulkanDeformer& operator=(const VulkanDeformer&) = delete;
@@ -198,7 +206,9 @@ public:
     void reset() override;
     // Reads every stage's latest output back (waits for the device).
     void read_stages(StageData& out) override;
-    // Statistics of the latest completed step (step() or a finished record()).
+    // Statistics of the latest completed step (step(), or a record() whose submission has
+    // finished: each record() ends by setting an event that this checks; never blocks, and
+    // never reads a step still in flight). After reset(): the rest shape's (1, 1, 0).
     StepStats stats() const override;
     const Binding& binding() const override;
     // GPU times of the latest step whose submission has completed: step() waits for them;

@@ -151,8 +151,9 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
         // lavapipe, whose division is correctly rounded and which forms no fused
         // multiply-adds under `precise`, the face values are the CPU's to the bit; other
         // drivers may round OpFDiv within its 2.5 ulp, hence the tolerance above.
-        if (is_lavapipe(*ctx))
+        if (is_lavapipe(*ctx)) {
             EXPECT_TRUE(same_bits(g.face_values, e.face_values)) << "face values not bit-exact";
+        }
         expect_close("drive", g.drive, e.drive, 1e-5f * drive_scale);
         expect_close("state", g.state, e.state, 1e-5f * state_scale);
         // Lattice stages and apply: 1e-5 of the object size (driver sin/cos/sqrt).

@@ -58,6 +58,7 @@ static_assert(sizeof(glm::vec3) == kMapPointBytes, "query points are tightly pac
 // Timestamps: before averaging, after averaging, after drive+lattice, after relax+stats,
 // after apply.
 constexpr std::uint32_t kTimestampCount = 5;
+constexpr VkDeviceSize kStatsSlotBytes = 256;  // one stats() slot of stats_readback
 
 constexpr VkBufferUsageFlags kStorage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
                                         VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
@@ -202,6 +203,10 @@ struct VulkanDeformer::Impl {
     VkDeviceSize max_binding = 0;       // bytes of the largest binding simffd makes
     VkDeviceSize offset_alignment = 0;  // minStorageBufferOffsetAlignment
 
+    // The memory of every buffer below that lives as long as the deformer (declared first:
+    // destroyed after them).
+    detail::MemoryArena arena;
+
     // Kernels, created once.
     std::unique_ptr<Kernel> average_kernel, average_faces_kernel, drive_kernel, lattice_kernel, relax_kernel,
         stats_kernel, apply_kernel, forward_kernel, inverse_kernel;
@@ -213,7 +218,16 @@ struct VulkanDeformer::Impl {
     Buffer block_sums, face_values, drive, state, lattice_deformed, relaxed[2];
     Buffer field_staging, fields;  // host fields: staging → device, both arrays in one buffer
     VkDeviceSize pyrolysis_offset = 0;  // of the pyrolysis array within field_staging/fields
-    Buffer stats;                       // host-visible: read by stats()
+    Buffer stats;                       // written by stats.comp
+    // stats() reads only completed steps: each record() copies `stats` into the next of two
+    // host-visible slots and then sets that slot's event; stats() takes the newest slot
+    // whose event is set (and still set after the read), else the last values it returned.
+    Buffer stats_readback;
+    std::array<detail::Event, 2> stats_events;
+    std::array<std::uint64_t, 2> stats_slot_record{};  // which record() filled each slot
+    std::uint64_t records = 0;                          // record() calls so far
+    mutable StepStats last_stats;
+    mutable std::uint64_t last_stats_record = 0;
     Buffer internal_output;
     detail::QueryPool timestamps;
 
@@ -270,7 +284,7 @@ struct VulkanDeformer::Impl {
     }
     void check_binding_size(VkDeviceSize bytes, const char* what) const;
 
-    void create_kernels(std::uint32_t workgroup_size);
+    void create_kernels(std::uint32_t workgroup_size, VkPipelineCache pipeline_cache);
     void upload_all(std::span<const Upload> uploads);
     void build_static_sets();
     void build_average_sets();
@@ -351,7 +365,7 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
                   "bin chunks hold whole averaging blocks");
     check_binding_size(binding.faces.block_count() * sizeof(glm::vec4), "the averaging block sums");
 
-    create_kernels(options.workgroup_size);
+    create_kernels(options.workgroup_size, options.pipeline_cache);
 
     // The tables, in the layouts the kernels read (vec4 for vec3: std430 pads vec3 to 16).
     const gpu::GpuParams host_params = make_params(binding, settings);
@@ -372,39 +386,43 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     const Springs& sp = binding.springs;
     auto bytes = [](const auto& vec) { return VkDeviceSize(vec.size() * sizeof(vec[0])); };
 
-    const Context& c = *ctx;
-    params = Buffer(c, sizeof host_params,
-                    VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
-                    MemoryUse::device);
-    block_starts = Buffer(c, bytes(binding.faces.block_starts), kStorage, MemoryUse::device);
-    block_offsets = Buffer(c, bytes(binding.faces.block_offsets), kStorage, MemoryUse::device);
-    bin_entries = Buffer(c, bytes(host_entries), kStorage, MemoryUse::device);
-    bin_areas = Buffer(c, bytes(binding.faces.areas), kStorage, MemoryUse::device);
-    rest_lattice = Buffer(c, bytes(host_rest_lattice), kStorage, MemoryUse::device);
-    pivots = Buffer(c, bytes(host_pivots), kStorage, MemoryUse::device);
-    spring_offsets = Buffer(c, bytes(sp.offsets), kStorage, MemoryUse::device);
-    spring_neighbours = Buffer(c, bytes(sp.neighbours), kStorage, MemoryUse::device);
-    spring_rest_lengths = Buffer(c, bytes(sp.rest_lengths), kStorage, MemoryUse::device);
-    pinned = Buffer(c, bytes(host_pinned), kStorage, MemoryUse::device);
-    edges = Buffer(c, bytes(sp.edges), kStorage, MemoryUse::device);
-    edge_rest_lengths = Buffer(c, bytes(sp.edge_rest_lengths), kStorage, MemoryUse::device);
-    rest_vertices = Buffer(c, bytes(host_rest_vertices), kStorage, MemoryUse::device);
+    // Every buffer that lives as long as the deformer, in one allocation per memory type.
+    arena = detail::MemoryArena(*ctx);
+    arena.create(params, sizeof host_params,
+                 VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                 MemoryUse::device);
+    arena.create(block_starts, bytes(binding.faces.block_starts), kStorage, MemoryUse::device);
+    arena.create(block_offsets, bytes(binding.faces.block_offsets), kStorage, MemoryUse::device);
+    arena.create(bin_entries, bytes(host_entries), kStorage, MemoryUse::device);
+    arena.create(bin_areas, bytes(binding.faces.areas), kStorage, MemoryUse::device);
+    arena.create(rest_lattice, bytes(host_rest_lattice), kStorage, MemoryUse::device);
+    arena.create(pivots, bytes(host_pivots), kStorage, MemoryUse::device);
+    arena.create(spring_offsets, bytes(sp.offsets), kStorage, MemoryUse::device);
+    arena.create(spring_neighbours, bytes(sp.neighbours), kStorage, MemoryUse::device);
+    arena.create(spring_rest_lengths, bytes(sp.rest_lengths), kStorage, MemoryUse::device);
+    arena.create(pinned, bytes(host_pinned), kStorage, MemoryUse::device);
+    arena.create(edges, bytes(sp.edges), kStorage, MemoryUse::device);
+    arena.create(edge_rest_lengths, bytes(sp.edge_rest_lengths), kStorage, MemoryUse::device);
+    arena.create(rest_vertices, bytes(host_rest_vertices), kStorage, MemoryUse::device);
 
-    block_sums = Buffer(c, binding.faces.block_count() * sizeof(glm::vec4), kStorage,
-                        MemoryUse::device);
-    face_values = Buffer(c, faces * sizeof(glm::vec4), kStorage, MemoryUse::device);
-    drive = Buffer(c, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
-    state = Buffer(c, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
-    lattice_deformed = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
-    relaxed[0] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
-    relaxed[1] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    arena.create(block_sums, binding.faces.block_count() * sizeof(glm::vec4), kStorage,
+                 MemoryUse::device);
+    arena.create(face_values, faces * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    arena.create(drive, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
+    arena.create(state, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
+    arena.create(lattice_deformed, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    arena.create(relaxed[0], lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    arena.create(relaxed[1], lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
     pyrolysis_offset = align_up(largest_field * sizeof(float), kChunkGranule);
-    field_staging =
-        Buffer(c, 2 * pyrolysis_offset, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
-    fields = Buffer(c, 2 * pyrolysis_offset, kStorage, MemoryUse::device);
-    stats =
-        Buffer(c, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::readback);
-    internal_output = Buffer(c, vertex_count * 24, kStorage, MemoryUse::device);
+    arena.create(field_staging, 2 * pyrolysis_offset, VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                 MemoryUse::upload);
+    arena.create(fields, 2 * pyrolysis_offset, kStorage, MemoryUse::device);
+    arena.create(stats, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::device);
+    arena.create(stats_readback, 2 * kStatsSlotBytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                 MemoryUse::readback);
+    arena.create(internal_output, vertex_count * 24, kStorage, MemoryUse::device);
+
+    arena.commit();
 
     const Upload uploads[] = {
         {&params, &host_params, sizeof host_params},
@@ -432,22 +450,30 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
         detail::check(vkCreateQueryPool(device, &info, nullptr, &pool), "vkCreateQueryPool");
         timestamps = detail::QueryPool(device, pool);
     }
+    for (detail::Event& e : stats_events) {
+        VkEventCreateInfo info{VK_STRUCTURE_TYPE_EVENT_CREATE_INFO};
+        VkEvent event = VK_NULL_HANDLE;
+        detail::check(vkCreateEvent(device, &info, nullptr, &event), "vkCreateEvent");
+        e = detail::Event(device, event);
+    }
     build_static_sets();
     build_average_sets();
     build_apply_sets(VertexBufferTarget{});
 }
 
 VulkanDeformer::Impl::~Impl() {
-    // Nothing of ours may still be in flight, in simffd's submissions or the caller's (whose
-    // queue we do not know), when the members are destroyed.
-    vkDeviceWaitIdle(device);
+    // No vkDeviceWaitIdle: the device may be the caller's, busy with its own work. simffd's
+    // own submissions have all completed (Context::submit_and_wait waits on simffd's fence
+    // before it returns); command buffers the caller recorded with record() must have
+    // completed before the deformer is destroyed, as for any Vulkan object they use.
 }
 
-void VulkanDeformer::Impl::create_kernels(std::uint32_t wg) {
+void VulkanDeformer::Impl::create_kernels(std::uint32_t wg, VkPipelineCache pipeline_cache) {
     using namespace gpu;
     auto make = [&](std::span<const std::uint32_t> spirv, std::uint32_t storage, std::uint32_t push,
                     const char* name, std::uint32_t size = 0) {
-        return std::make_unique<Kernel>(*ctx, spirv, storage, push, size ? size : wg, name);
+        return std::make_unique<Kernel>(*ctx, spirv, storage, push, size ? size : wg, name,
+                                        pipeline_cache);
     };
     // The averaging kernels' workgroup is the reduction's lane count, whatever `wg`.
     average_kernel = make(simffd_spv_average, SIMFFD_AVERAGE_BLOCK_SUMS, sizeof(AveragePush),
@@ -826,6 +852,23 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     m.record_apply(cmd);
     timestamp(4);
     detail::barrier_compute_to_transfer_and_host(cmd);
+    // The stats into this record's slot, then its event: stats() reads only a set slot (a
+    // read that overlaps the reset below sees it on its second look and is dropped).
+    const std::size_t slot = m.records % 2;
+    vkCmdResetEvent(cmd, m.stats_events[slot].get(), VK_PIPELINE_STAGE_TRANSFER_BIT);
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT,
+                         0, 0, nullptr, 0, nullptr, 0, nullptr);
+    const VkBufferCopy stats_region{0, slot * kStatsSlotBytes,
+                                    gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t)};
+    vkCmdCopyBuffer(cmd, m.stats.handle(), m.stats_readback.handle(), 1, &stats_region);
+    VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1,
+                         &to_host, 0, nullptr, 0, nullptr);
+    vkCmdSetEvent(cmd, m.stats_events[slot].get(), VK_PIPELINE_STAGE_TRANSFER_BIT);
+    m.stats_slot_record[slot] = ++m.records;
     m.timings_pending = m.timestamps.get() != VK_NULL_HANDLE;
 }
 
@@ -853,11 +896,8 @@ void VulkanDeformer::reset() {
         m.record_apply(cmd);
         detail::barrier_compute_to_transfer_and_host(cmd);
     });
-    const float one = 1.0f;
-    auto* words = static_cast<std::uint32_t*>(m.stats.mapped());
-    std::memcpy(&words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], &one, sizeof one);
-    std::memcpy(&words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], &one, sizeof one);
-    words[gpu::SIMFFD_STAT_INVERTED_TETS] = 0;
+    m.last_stats = StepStats{};  // the rest shape; earlier steps' slots are stale
+    m.last_stats_record = m.records;
     m.last_timings = {};
     m.timings_pending = false;
 }
@@ -1103,12 +1143,27 @@ void VulkanDeformer::map_world_to_rest(std::span<const glm::vec3> world,
 }
 
 StepStats VulkanDeformer::stats() const {
-    const auto* words = static_cast<const std::uint32_t*>(impl_->stats.mapped());
-    StepStats s;
-    std::memcpy(&s.max_stretch_before, &words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], sizeof(float));
-    std::memcpy(&s.max_stretch_after, &words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], sizeof(float));
-    s.inverted_tets = words[gpu::SIMFFD_STAT_INVERTED_TETS];
-    return s;
+    const Impl& m = *impl_;
+    // The newest slot first; a slot counts once its event is set, and its values only if
+    // the event is still set after they were copied (a later record() did not reuse it).
+    const std::size_t newest = (m.records + 1) % 2;
+    for (std::size_t slot : {newest, 1 - newest}) {
+        const std::uint64_t record = m.stats_slot_record[slot];
+        if (record <= m.last_stats_record) continue;
+        if (vkGetEventStatus(m.device, m.stats_events[slot].get()) != VK_EVENT_SET) continue;
+        std::uint32_t words[gpu::SIMFFD_STAT_COUNT];
+        std::memcpy(words, static_cast<const char*>(m.stats_readback.mapped()) + slot * kStatsSlotBytes,
+                    sizeof words);
+        if (vkGetEventStatus(m.device, m.stats_events[slot].get()) != VK_EVENT_SET) continue;
+        StepStats s;
+        std::memcpy(&s.max_stretch_before, &words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], sizeof(float));
+        std::memcpy(&s.max_stretch_after, &words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], sizeof(float));
+        s.inverted_tets = words[gpu::SIMFFD_STAT_INVERTED_TETS];
+        m.last_stats = s;
+        m.last_stats_record = record;
+        break;
+    }
+    return m.last_stats;
 }
 
 const Binding& VulkanDeformer::binding() const {

@@ -8,39 +8,50 @@
 
 namespace simffd::vk::detail {
 
-Buffer::Buffer(const Context& context, VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use)
-    : device_(context.device()), size_(std::max<VkDeviceSize>(size, 16)) {
+namespace {
+
+VkBuffer create_buffer(VkDevice device, VkDeviceSize size, VkBufferUsageFlags usage) {
     VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
-    info.size = size_;
+    info.size = size;
     info.usage = usage;
     info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-    check(vkCreateBuffer(device_, &info, nullptr, &buffer_), "vkCreateBuffer");
+    VkBuffer buffer = VK_NULL_HANDLE;
+    check(vkCreateBuffer(device, &info, nullptr, &buffer), "vkCreateBuffer");
+    return buffer;
+}
+
+// The memory type for a use: preferred properties first, then the ones that are enough.
+std::uint32_t memory_type_for(const Context& context, std::uint32_t type_bits, MemoryUse use) {
+    std::vector<VkMemoryPropertyFlags> choices;
+    const VkMemoryPropertyFlags host =
+        VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+    switch (use) {
+        case MemoryUse::device: choices = {VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0}; break;
+        case MemoryUse::upload: choices = {host}; break;
+        case MemoryUse::readback:
+            choices = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host};
+            break;
+    }
+    for (std::size_t c = 0;; ++c) {
+        try {
+            return context.find_memory_type(type_bits, choices[c]);
+        } catch (const simffd::Error&) {
+            if (c + 1 == choices.size()) throw;
+        }
+    }
+}
+
+}  // namespace
+
+Buffer::Buffer(const Context& context, VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use)
+    : device_(context.device()), size_(std::max<VkDeviceSize>(size, 16)) {
+    buffer_ = create_buffer(device_, size_, usage);
     try {
         VkMemoryRequirements req;
         vkGetBufferMemoryRequirements(device_, buffer_, &req);
-        // Preferred properties first, then the ones that are enough.
-        std::vector<VkMemoryPropertyFlags> choices;
-        const VkMemoryPropertyFlags host =
-            VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
-        switch (use) {
-            case MemoryUse::device: choices = {VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0}; break;
-            case MemoryUse::upload: choices = {host}; break;
-            case MemoryUse::readback:
-                choices = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host};
-                break;
-        }
-        std::uint32_t type = 0;
-        for (std::size_t c = 0; c < choices.size(); ++c) {
-            try {
-                type = context.find_memory_type(req.memoryTypeBits, choices[c]);
-                break;
-            } catch (const simffd::Error&) {
-                if (c + 1 == choices.size()) throw;
-            }
-        }
         VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
         alloc.allocationSize = req.size;
-        alloc.memoryTypeIndex = type;
+        alloc.memoryTypeIndex = memory_type_for(context, req.memoryTypeBits, use);
         check(vkAllocateMemory(device_, &alloc, nullptr, &memory_),
               ("vkAllocateMemory (" + std::to_string(req.size) + " bytes)").c_str());
         check(vkBindBufferMemory(device_, buffer_, memory_, 0), "vkBindBufferMemory");
@@ -50,6 +61,87 @@ Buffer::Buffer(const Context& context, VkDeviceSize size, VkBufferUsageFlags usa
         release();
         throw;
     }
+}
+
+void MemoryArena::create(Buffer& target, VkDeviceSize size, VkBufferUsageFlags usage,
+                         MemoryUse use) {
+    Buffer b;
+    b.device_ = context_->device();
+    b.size_ = std::max<VkDeviceSize>(size, 16);
+    b.buffer_ = create_buffer(b.device_, b.size_, usage);
+    target = std::move(b);
+    pending_.push_back({&target, use});
+}
+
+MemoryArena::~MemoryArena() {
+    release();
+}
+
+MemoryArena::MemoryArena(MemoryArena&& o) noexcept
+    : context_(o.context_), pending_(std::move(o.pending_)), memory_(std::move(o.memory_)) {
+    o.memory_.clear();
+}
+
+MemoryArena& MemoryArena::operator=(MemoryArena&& o) noexcept {
+    if (this != &o) {
+        release();
+        context_ = o.context_;
+        pending_ = std::move(o.pending_);
+        memory_ = std::move(o.memory_);
+        o.memory_.clear();
+    }
+    return *this;
+}
+
+void MemoryArena::release() {
+    if (!context_) return;
+    for (VkDeviceMemory m : memory_) vkFreeMemory(context_->device(), m, nullptr);
+    memory_.clear();
+}
+
+void MemoryArena::commit() {
+    const VkDevice device = context_->device();
+    struct Placement {
+        Buffer* buffer;
+        std::uint32_t type;
+        VkDeviceSize offset;
+        bool mapped;
+    };
+    std::vector<Placement> placements;
+    std::vector<std::pair<std::uint32_t, VkDeviceSize>> sizes;  // memory type, bytes so far
+    for (const Pending& p : pending_) {
+        VkMemoryRequirements req;
+        vkGetBufferMemoryRequirements(device, p.buffer->buffer_, &req);
+        const std::uint32_t type = memory_type_for(*context_, req.memoryTypeBits, p.use);
+        auto it = std::find_if(sizes.begin(), sizes.end(), [&](auto& s) { return s.first == type; });
+        if (it == sizes.end()) it = sizes.insert(sizes.end(), {type, 0});
+        const VkDeviceSize offset = (it->second + req.alignment - 1) / req.alignment * req.alignment;
+        it->second = offset + req.size;
+        placements.push_back({p.buffer, type, offset, p.use != MemoryUse::device});
+    }
+    std::vector<std::pair<std::uint32_t, void*>> blocks;  // memory type, mapping
+    for (auto [type, bytes] : sizes) {
+        VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+        alloc.allocationSize = bytes;
+        alloc.memoryTypeIndex = type;
+        VkDeviceMemory memory = VK_NULL_HANDLE;
+        check(vkAllocateMemory(device, &alloc, nullptr, &memory),
+              ("vkAllocateMemory (" + std::to_string(bytes) + " bytes, sub-allocated)").c_str());
+        memory_.push_back(memory);
+        void* mapped = nullptr;
+        const bool host_visible =
+            std::any_of(placements.begin(), placements.end(),
+                        [&, type = type](const Placement& p) { return p.type == type && p.mapped; });
+        if (host_visible) check(vkMapMemory(device, memory, 0, VK_WHOLE_SIZE, 0, &mapped), "vkMapMemory");
+        blocks.push_back({type, mapped});
+    }
+    for (const Placement& p : placements) {
+        std::size_t i = 0;
+        while (blocks[i].first != p.type) ++i;
+        check(vkBindBufferMemory(device, p.buffer->buffer_, memory_[i], p.offset), "vkBindBufferMemory");
+        if (p.mapped) p.buffer->mapped_ = static_cast<char*>(blocks[i].second) + p.offset;
+    }
+    pending_.clear();
 }
 
 Buffer::~Buffer() {
@@ -85,7 +177,7 @@ void Buffer::release() {
 
 Kernel::Kernel(const Context& context, std::span<const std::uint32_t> spirv,
                std::uint32_t storage_buffers, std::uint32_t push_size, std::uint32_t workgroup_size,
-               const char* name)
+               const char* name, VkPipelineCache cache)
     : device_(context.device()),
       storage_buffers_(storage_buffers),
       push_size_(push_size),
@@ -134,7 +226,7 @@ Kernel::Kernel(const Context& context, std::span<const std::uint32_t> spirv,
         info.stage.pName = "main";
         info.stage.pSpecializationInfo = &spec;
         info.layout = pipeline_layout_;
-        check(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline_),
+        check(vkCreateComputePipelines(device, cache, 1, &info, nullptr, &pipeline_),
               ("vkCreateComputePipelines" + what).c_str());
         vkDestroyShaderModule(device, module, nullptr);
     } catch (...) {

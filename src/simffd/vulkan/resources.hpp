@@ -17,10 +17,13 @@ enum class MemoryUse {
     readback,  // host-visible (cached where possible), persistently mapped: device writes
 };
 
+class MemoryArena;
+
 class Buffer {
 public:
     Buffer() = default;
-    // A buffer of at least `size` bytes (never zero-sized, so empty tables still bind).
+    // A buffer of at least `size` bytes (never zero-sized, so empty tables still bind) with
+    // a memory allocation of its own: for transient and growing buffers.
     Buffer(const Context& context, VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use);
     ~Buffer();
     Buffer(Buffer&& other) noexcept;
@@ -33,22 +36,57 @@ public:
     void* mapped() const { return mapped_; }  // null for MemoryUse::device
 
 private:
+    friend class MemoryArena;
     void release();
     VkDevice device_ = VK_NULL_HANDLE;
     VkBuffer buffer_ = VK_NULL_HANDLE;
-    VkDeviceMemory memory_ = VK_NULL_HANDLE;
+    VkDeviceMemory memory_ = VK_NULL_HANDLE;  // owned; null when sub-allocated
     VkDeviceSize size_ = 0;
     void* mapped_ = nullptr;
+};
+
+// Sub-allocation: buffers are created unbound, then commit() makes one vkAllocateMemory
+// per memory type they need (device-local, and the host-visible upload / readback types
+// where the device has separate ones; one in all on lavapipe and unified-memory GPUs),
+// binds every buffer at its aligned offset and maps the host-visible ones. Destroy the
+// buffers before the arena (declare the arena first).
+class MemoryArena {
+public:
+    explicit MemoryArena(const Context& context) : context_(&context) {}
+    MemoryArena() = default;
+    ~MemoryArena();
+    MemoryArena(MemoryArena&& other) noexcept;
+    MemoryArena& operator=(MemoryArena&& other) noexcept;
+    MemoryArena(const MemoryArena&) = delete;
+    MemoryArena& operator=(const MemoryArena&) = delete;
+
+    // Makes `target` a buffer sub-allocated from this arena, usable once commit() has run.
+    // `target` must stay where it is until then and be destroyed before the arena.
+    void create(Buffer& target, VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use);
+    void commit();
+    std::size_t allocation_count() const { return memory_.size(); }
+
+private:
+    friend class Buffer;
+    struct Pending {
+        Buffer* buffer;
+        MemoryUse use;
+    };
+    void release();
+    const Context* context_ = nullptr;
+    std::vector<Pending> pending_;
+    std::vector<VkDeviceMemory> memory_;
 };
 
 // One compute pipeline from embedded SPIR-V. Its descriptor set 0 has the parameter block at
 // binding 0 (uniform buffer) and `storage_buffers` storage buffers at bindings 1..n; the
 // push constants are `push_size` bytes; the workgroup size is specialization constant 0.
+// `cache`, when given (the caller's VkPipelineCache), is used for the pipeline's creation.
 class Kernel {
 public:
     Kernel(const Context& context, std::span<const std::uint32_t> spirv,
            std::uint32_t storage_buffers, std::uint32_t push_size, std::uint32_t workgroup_size,
-           const char* name);
+           const char* name, VkPipelineCache cache = VK_NULL_HANDLE);
     ~Kernel();
     Kernel(const Kernel&) = delete;
     Kernel& operator=(const Kernel&) = delete;
@@ -103,6 +141,7 @@ private:
 };
 using DescriptorPool = Owned<VkDescriptorPool, vkDestroyDescriptorPool>;
 using QueryPool = Owned<VkQueryPool, vkDestroyQueryPool>;
+using Event = Owned<VkEvent, vkDestroyEvent>;
 
 // A range of a buffer as a descriptor sees it.
 struct BufferRange {
