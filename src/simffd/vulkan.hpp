@@ -247,6 +247,22 @@ public:
     // How many chunks (dispatches) the apply stage and the averaging stage use.
     std::size_t vertex_chunk_count() const;
     std::size_t bin_chunk_count() const;
+    // The shape of each stage's dispatches, computed from their parameters (no GPU work):
+    // the invocations dispatched in all (whole workgroups) and the most mesh elements —
+    // bin entries (triangles) or vertices — that any one invocation loops over (0 for the
+    // lattice-only stages; the averaging's second level counts block sums as elements).
+    struct DispatchShape {
+        std::uint64_t invocations = 0;
+        std::uint64_t serial_max = 0;
+        std::uint32_t dispatches = 0;
+    };
+    struct DispatchShapes {
+        DispatchShape average, deform, relax, apply;
+    };
+    DispatchShapes dispatch_shapes() const;
+    // Device-memory allocations this deformer holds (sub-allocated: one per memory type
+    // its buffers use, plus the maps' point buffers and inverse tables once used).
+    std::size_t memory_allocation_count() const;
 
     struct Impl;
 

@@ -3,6 +3,7 @@
 # message; without a device a test skips, unless CI=true, where it fails.
 add_executable(simffd_gpu_tests
     test_context.cpp
+    test_dispatch.cpp
     test_external_device.cpp
     test_maps.cpp
     test_parity.cpp

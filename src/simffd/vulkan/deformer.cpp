@@ -804,6 +804,9 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
             "VulkanDeformer::record: no fields yet (call upload_fields or set_device_fields)");
     Impl& m = *impl_;
     ++m.lattice_epoch;  // the inverse map's tables are stale from here on
+    // This record's stats slot holds nothing until its command buffer has run (and its own
+    // reset, copy and set below have executed).
+    detail::check(vkResetEvent(m.device, m.stats_events[m.records % 2].get()), "vkResetEvent");
     const Lattice& l = m.binding.lattice;
     const std::uint32_t lattice_vertices = std::uint32_t(l.vertex_count());
     const std::uint32_t cells = std::uint32_t(l.cell_count());
@@ -1178,6 +1181,55 @@ std::size_t VulkanDeformer::vertex_chunk_count() const {
 }
 std::size_t VulkanDeformer::bin_chunk_count() const {
     return impl_->bin_chunks.size();
+}
+
+VulkanDeformer::DispatchShapes VulkanDeformer::dispatch_shapes() const {
+    const Impl& m = *impl_;
+    const FaceBins& bins = m.binding.faces;
+    const std::uint32_t lanes = gpu::SIMFFD_AVERAGE_LANES;
+    DispatchShapes d;
+    // Averaging: a workgroup per block (a lane loops over <= BLOCK / LANES entries), then a
+    // workgroup per face (a lane loops over ceil(blocks of the face / LANES) block sums).
+    std::uint32_t longest_block = 0;
+    for (std::size_t b = 0; b < bins.block_count(); ++b)
+        longest_block = std::max(longest_block, bins.block_starts[b + 1] - bins.block_starts[b]);
+    for (const gpu::AveragePush& p : m.average_pushes) {
+        d.average.invocations += m.average_kernel->dispatched_invocations(p.block_count * lanes);
+        d.average.dispatches += p.block_count > 0;
+    }
+    const std::uint32_t faces = std::uint32_t(bins.face_count());
+    d.average.invocations += m.average_faces_kernel->dispatched_invocations(faces * lanes);
+    d.average.dispatches += faces > 0;
+    d.average.serial_max = std::max((longest_block + lanes - 1) / lanes,
+                                    (bins.max_face_blocks() + lanes - 1) / lanes);
+    // Drive (per cell) and lattice (per lattice vertex): no mesh data.
+    const std::uint32_t cells = std::uint32_t(m.binding.lattice.cell_count());
+    const std::uint32_t lattice_vertices = std::uint32_t(m.binding.lattice.vertex_count());
+    d.deform.invocations = m.drive_kernel->dispatched_invocations(cells) +
+                           m.lattice_kernel->dispatched_invocations(lattice_vertices);
+    d.deform.dispatches = 2;
+    // Relaxation (per lattice vertex, K iterations), then the stats: no mesh data.
+    const std::uint32_t edges = std::uint32_t(m.binding.springs.edges.size());
+    d.relax.invocations =
+        std::uint64_t(m.settings.relax.iterations) * m.relax_kernel->dispatched_invocations(lattice_vertices) +
+        m.stats_kernel->dispatched_invocations(std::max(edges, cells * std::uint32_t(kTetsPerCell)));
+    d.relax.dispatches = std::uint32_t(m.settings.relax.iterations) + 1;
+    // Apply: one invocation per vertex.
+    for (const gpu::ApplyPush& p : m.apply_pushes) {
+        d.apply.invocations += m.apply_kernel->dispatched_invocations(p.vertex_count);
+        d.apply.dispatches += p.vertex_count > 0;
+    }
+    d.apply.serial_max = m.vertex_count > 0 ? 1 : 0;
+    return d;
+}
+
+std::size_t VulkanDeformer::memory_allocation_count() const {
+    const Impl& m = *impl_;
+    std::size_t n = m.arena.allocation_count();
+    for (const Buffer* b : {&m.map_points, &m.map_results, &m.lattice_readback, &m.inverse_tables,
+                            &m.inverse_staging})
+        n += b->handle() != VK_NULL_HANDLE;
+    return n;
 }
 
 }  // namespace simffd::vk

@@ -264,6 +264,14 @@ void Kernel::dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push
     vkCmdDispatch(cmd, per_row, rows, 1);
 }
 
+std::uint64_t Kernel::dispatched_invocations(std::uint32_t invocations) const {
+    if (invocations == 0) return 0;
+    const std::uint32_t groups = (invocations + workgroup_size_ - 1) / workgroup_size_;
+    const std::uint32_t rows = (groups + max_groups_x_ - 1) / max_groups_x_;
+    const std::uint32_t per_row = (groups + rows - 1) / rows;
+    return std::uint64_t(per_row) * rows * workgroup_size_;
+}
+
 void write_set(VkDevice device, VkDescriptorSet set, BufferRange params,
                std::span<const BufferRange> storage) {
     std::vector<VkDescriptorBufferInfo> infos;

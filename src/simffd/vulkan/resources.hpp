@@ -98,6 +98,8 @@ public:
     // maxComputeWorkGroupCount[0].
     void dispatch(VkCommandBuffer cmd, VkDescriptorSet set, const void* push,
                   std::uint32_t invocations) const;
+    // The invocations such a dispatch runs (whole workgroups, all rows).
+    std::uint64_t dispatched_invocations(std::uint32_t invocations) const;
 
 private:
     void destroy();

@@ -1,0 +1,169 @@
+// The Vulkan deformer as a guest in a renderer and the shape of its work (issue 12): the
+// dispatch shape of every mesh-sized stage (serial work per invocation bounded, work
+// proportional to the mesh), memory sub-allocation, the caller's pipeline cache, and
+// stats() reading only completed steps.
+#include <cstring>
+
+#include "gpu_test_support.hpp"
+
+namespace simffd::gpu_test {
+namespace {
+
+class Dispatch : public GpuTest {};
+
+DeformerSettings bench_like(Model model) {
+    DeformerSettings s;
+    s.model = model;
+    s.match.cells = 20;
+    s.sheet.cells_x = 64;
+    s.sheet.cells_y = 64;
+    return s;
+}
+
+// At 1M vertices (the benchmark's size) the averaging dispatches at least V/16 invocations
+// and no invocation loops over more than 1024 mesh elements; apply is one vertex each.
+// Computed from the tables the deformer dispatches over.
+TEST_F(Dispatch, MeshStagesAreParallelWithBoundedSerialWork) {
+    for (Model model : {Model::match, Model::sheet}) {
+        SCOPED_TRACE(model == Model::match ? "match" : "sheet");
+        const Mesh mesh = model == Model::match ? make_matchstick(1000000) : make_sheet(1000000);
+        const std::size_t V = mesh.positions.size();
+        vk::VulkanDeformer gpu(ctx_, mesh.view(), bench_like(model));
+        const auto shape = gpu.dispatch_shapes();
+        EXPECT_GE(shape.average.invocations, V / 16);
+        EXPECT_LE(shape.average.serial_max, 1024u);
+        EXPECT_LE(shape.average.serial_max, kAverageBlock / kAverageLanes);
+        EXPECT_GE(shape.apply.invocations, V);
+        EXPECT_EQ(shape.apply.serial_max, 1u);
+        // From the tables themselves: no block longer than kAverageBlock entries, and the
+        // per-face level loops over ceil(blocks / lanes) sums.
+        const FaceBins& bins = gpu.binding().faces;
+        for (std::size_t b = 0; b < bins.block_count(); ++b)
+            ASSERT_LE(bins.block_starts[b + 1] - bins.block_starts[b], kAverageBlock);
+        EXPECT_LE((bins.max_face_blocks() + kAverageLanes - 1) / kAverageLanes, 1024u);
+        std::printf("%s: average %llu invocations (serial %llu), apply %llu (serial %llu)\n",
+                    model == Model::match ? "match" : "sheet",
+                    (unsigned long long)shape.average.invocations,
+                    (unsigned long long)shape.average.serial_max,
+                    (unsigned long long)shape.apply.invocations,
+                    (unsigned long long)shape.apply.serial_max);
+    }
+}
+
+// Reruns are bit-identical, with chunked bindings too (the averaging's blocks never
+// straddle a chunk).
+TEST_F(Dispatch, AveragingRerunsAreBitIdentical) {
+    const Mesh mesh = make_sheet(40000);
+    DeformerSettings s = bench_like(Model::sheet);
+    s.sheet.cells_x = 6;
+    s.sheet.cells_y = 5;
+    const Fields f = burn_fields(mesh.positions, [](glm::vec3 p) { return p.z > 0 ? 1.0f : -1.0f; }, 3, 9u);
+    vk::VulkanDeformerOptions chunked;
+    chunked.max_binding_bytes = 256 * 1024;
+    StageData a, b, c;
+    for (StageData* out : {&a, &b}) {
+        vk::VulkanDeformer gpu(ctx_, mesh.view(), s);
+        gpu.step(f.view(), 0.1f);
+        gpu.read_stages(*out);
+    }
+    vk::VulkanDeformer split(ctx_, mesh.view(), s, chunked);
+    EXPECT_GT(split.bin_chunk_count(), 2u);
+    split.step(f.view(), 0.1f);
+    split.read_stages(c);
+    EXPECT_TRUE(same_bits(a.face_values, b.face_values));
+    EXPECT_TRUE(same_bits(a.face_values, c.face_values));
+    // And the CPU reference, to the bit on lavapipe.
+    CpuDeformer cpu(mesh.view(), s);
+    std::vector<glm::vec4> want;
+    average_faces(cpu.binding().faces, cpu.rest_mesh(), f.view(), want);
+    if (ctx_->device_name().find("llvmpipe") != std::string::npos) {
+        EXPECT_TRUE(same_bits(a.face_values, want));
+    }
+    expect_close("face values", a.face_values, want, glm::vec4(1e-3f, 1e-8f, 1e-4f, 0.0f));
+}
+
+TEST_F(Dispatch, BuffersShareOneAllocationPerMemoryType) {
+    const Mesh mesh = make_matchstick(5000);
+    vk::VulkanDeformer gpu(ctx_, mesh.view(), bench_like(Model::match));
+    // device-local, upload and readback at most (one on unified-memory devices), instead
+    // of one allocation per buffer (about two dozen).
+    EXPECT_LE(gpu.memory_allocation_count(), 3u);
+    EXPECT_GE(gpu.memory_allocation_count(), 1u);
+}
+
+TEST_F(Dispatch, UsesTheCallersPipelineCache) {
+    VkPipelineCacheCreateInfo info{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
+    VkPipelineCache cache = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreatePipelineCache(ctx_->device(), &info, nullptr, &cache), VK_SUCCESS);
+    std::size_t before = 0, after = 0;
+    vkGetPipelineCacheData(ctx_->device(), cache, &before, nullptr);
+    {
+        const Mesh mesh = make_matchstick(2000);
+        vk::VulkanDeformerOptions options;
+        options.pipeline_cache = cache;
+        vk::VulkanDeformer gpu(ctx_, mesh.view(), bench_like(Model::match), options);
+        const Fields f = burn_fields(mesh.positions, [](glm::vec3 p) { return p.z; }, 1, 3u);
+        gpu.step(f.view(), 0.1f);
+    }
+    vkGetPipelineCacheData(ctx_->device(), cache, &after, nullptr);
+    EXPECT_GE(after, before);
+    std::printf("pipeline cache: %zu -> %zu bytes\n", before, after);
+    vkDestroyPipelineCache(ctx_->device(), cache, nullptr);
+}
+
+// stats() never reads a step that has not run: recorded but not yet submitted, it still
+// answers the previous step's; once the caller's submission completes, the new one's.
+TEST_F(Dispatch, StatsReadOnlyCompletedSteps) {
+    const Mesh mesh = make_matchstick(3000);
+    DeformerSettings s = bench_like(Model::match);
+    s.relax.tau = 0.01f;
+    vk::VulkanDeformer gpu(ctx_, mesh.view(), s);
+    vk::VulkanDeformer twin(ctx_, mesh.view(), s);
+    const StepStats rest = gpu.stats();
+    EXPECT_EQ(rest.max_stretch_before, 1.0f);
+    const Fields f1 = burn_fields(mesh.positions, [](glm::vec3 p) { return p.z / 0.11f; }, 4, 5u);
+    gpu.step(f1.view(), 0.5f);
+    twin.step(f1.view(), 0.5f);
+    const StepStats first = gpu.stats();
+    EXPECT_GT(first.max_stretch_before, 1.0f);
+
+    VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+    pool_info.queueFamilyIndex = ctx_->queue_family_index();
+    VkCommandPool pool = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreateCommandPool(ctx_->device(), &pool_info, nullptr, &pool), VK_SUCCESS);
+    VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+    alloc.commandPool = pool;
+    alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+    alloc.commandBufferCount = 1;
+    VkCommandBuffer cmd = VK_NULL_HANDLE;
+    ASSERT_EQ(vkAllocateCommandBuffers(ctx_->device(), &alloc, &cmd), VK_SUCCESS);
+    VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    ASSERT_EQ(vkBeginCommandBuffer(cmd, &begin), VK_SUCCESS);
+    const Fields f2 = burn_fields(mesh.positions, [](glm::vec3 p) { return p.z / 0.11f; }, 9, 5u);
+    gpu.upload_fields(f2.view());
+    gpu.record(cmd, 0.5f);
+    ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
+    // Recorded, not run: the first step's values, not the zeros the new step starts from.
+    const StepStats pending = gpu.stats();
+    EXPECT_EQ(std::memcmp(&pending, &first, sizeof pending), 0);
+
+    VkFenceCreateInfo fence_info{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+    VkFence fence = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreateFence(ctx_->device(), &fence_info, nullptr, &fence), VK_SUCCESS);
+    VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+    submit.commandBufferCount = 1;
+    submit.pCommandBuffers = &cmd;
+    ASSERT_EQ(vkQueueSubmit(ctx_->queue(), 1, &submit, fence), VK_SUCCESS);
+    ASSERT_EQ(vkWaitForFences(ctx_->device(), 1, &fence, VK_TRUE, UINT64_MAX), VK_SUCCESS);
+    twin.step(f2.view(), 0.5f);
+    const StepStats done = gpu.stats(), want = twin.stats();
+    EXPECT_EQ(done.max_stretch_before, want.max_stretch_before);
+    EXPECT_EQ(done.max_stretch_after, want.max_stretch_after);
+    EXPECT_EQ(done.inverted_tets, want.inverted_tets);
+    EXPECT_NE(done.max_stretch_before, first.max_stretch_before);
+    vkDestroyFence(ctx_->device(), fence, nullptr);
+    vkDestroyCommandPool(ctx_->device(), pool, nullptr);
+}
+
+}  // namespace
+}  // namespace simffd::gpu_test
