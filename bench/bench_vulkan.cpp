@@ -6,6 +6,7 @@
 //   build/bench/simffd_bench --benchmark_filter=vulkan\|vk_copy
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <memory>
 #include <string>
@@ -104,6 +105,27 @@ void deformer_vulkan(benchmark::State& state) {
     }
     state.SetLabel(device_label(*ctx, n));
     set_counters(state, double(n), bytes);
+    // The dispatch shape, from the dispatch parameters: invocations dispatched in all and
+    // the most mesh elements one invocation loops over (issue 12: <= 1024, and >= V/16
+    // invocations for the averaging).
+    const vk::VulkanDeformer::DispatchShapes d = deformer.dispatch_shapes();
+    vk::VulkanDeformer::DispatchShape shape;
+    switch (What) {
+    case Timed::apply: shape = d.apply; break;
+    case Timed::average: shape = d.average; break;
+    case Timed::deform: shape = d.deform; break;
+    case Timed::relax: shape = d.relax; break;
+    case Timed::step:
+        for (const auto& s : {d.average, d.deform, d.relax, d.apply}) {
+            shape.invocations += s.invocations;
+            shape.serial_max = std::max(shape.serial_max, s.serial_max);
+            shape.dispatches += s.dispatches;
+        }
+        break;
+    }
+    state.counters["invocations"] = double(shape.invocations);
+    state.counters["serial_max"] = double(shape.serial_max);
+    state.counters["dispatches"] = double(shape.dispatches);
 }
 
 // ---- roofline/vk_copy/<bytes>: dst[i] = src[i] over vec4s, bytes/2 read and bytes/2 written.

@@ -45,13 +45,15 @@ const int SIMFFD_LATTICE_REST = 2;          // vec4 per lattice vertex
 const int SIMFFD_LATTICE_PIVOTS = 3;        // vec4 per cell: sheet cell centre / match pivot
 const int SIMFFD_LATTICE_DEFORMED = 4;      // vec4 per lattice vertex, written
 
-// relax.comp — one Jacobi iteration, in → out (DESIGN §6).
+// relax.comp — Jacobi iterations, in → out (DESIGN §6): one per dispatch, or all K in one
+// workgroup for a small lattice.
 const int SIMFFD_RELAX_OFFSETS = 1;         // uint[lattice vertices + 1]
 const int SIMFFD_RELAX_NEIGHBOURS = 2;      // uint
 const int SIMFFD_RELAX_REST_LENGTHS = 3;    // float
 const int SIMFFD_RELAX_PINNED = 4;          // uint per lattice vertex
 const int SIMFFD_RELAX_IN = 5;              // vec4 per lattice vertex
 const int SIMFFD_RELAX_OUT = 6;             // vec4 per lattice vertex
+const int SIMFFD_RELAX_SPARE = 7;           // vec4 per lattice vertex (all-K mode only)
 
 // stats.comp — worst stretch before/after relaxation and inverted tets.
 const int SIMFFD_STATS_EDGES = 1;           // uvec2 per spring
@@ -143,6 +145,7 @@ struct LatticePush {
 
 struct RelaxPush {
     uint vertex_count;
+    uint iterations;          // 0: one iteration IN → OUT; K: all K in this workgroup
 };
 
 struct StatsPush {

@@ -82,6 +82,30 @@ TEST_F(Dispatch, AveragingRerunsAreBitIdentical) {
     expect_close("face values", a.face_values, want, glm::vec4(1e-3f, 1e-8f, 1e-4f, 0.0f));
 }
 
+// A small lattice relaxes all K iterations in one dispatch (one workgroup, barriers in
+// between), a large one in K; either way the result is the CPU's relax of the same input.
+TEST_F(Dispatch, SmallLatticesRelaxInOneDispatch) {
+    const Mesh match = make_matchstick(4000), sheet = make_sheet(4000);
+    DeformerSettings ms = bench_like(Model::match), ss = bench_like(Model::sheet);
+    ms.relax.tau = ss.relax.tau = 0.005f;
+    ms.relax.iterations = 7;
+    vk::VulkanDeformer small(ctx_, match.view(), ms), large(ctx_, sheet.view(), ss);
+    EXPECT_EQ(small.dispatch_shapes().relax.dispatches, 1u + 1u);  // relax + stats
+    EXPECT_EQ(large.dispatch_shapes().relax.dispatches, std::uint32_t(ss.relax.iterations) + 1u);
+    const Fields f = burn_fields(match.positions, [](glm::vec3 p) { return p.z / 0.11f; }, 8, 2u);
+    small.step(f.view(), 1.0f);
+    StageData g;
+    small.read_stages(g);
+    std::vector<glm::vec3> want = g.lattice_deformed;
+    const Binding& b = small.binding();
+    relax(b.springs, b.pinned, want, ms.relax);
+    EXPECT_GT(max_stretch(b.springs, g.lattice_deformed), 1.0f + ms.relax.tau);
+    expect_close("relaxed lattice", g.lattice_relaxed, want, 1e-6f * object_size(b));
+    if (ctx_->device_name().find("llvmpipe") != std::string::npos) {
+        EXPECT_TRUE(same_bits(g.lattice_relaxed, want)) << "relaxation not bit-exact";
+    }
+}
+
 TEST_F(Dispatch, BuffersShareOneAllocationPerMemoryType) {
     const Mesh mesh = make_matchstick(5000);
     vk::VulkanDeformer gpu(ctx_, mesh.view(), bench_like(Model::match));

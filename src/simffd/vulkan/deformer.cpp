@@ -208,7 +208,8 @@ struct VulkanDeformer::Impl {
     detail::MemoryArena arena;
 
     // Kernels, created once.
-    std::unique_ptr<Kernel> average_kernel, average_faces_kernel, drive_kernel, lattice_kernel, relax_kernel,
+    std::unique_ptr<Kernel> average_kernel, average_faces_kernel, drive_kernel, lattice_kernel,
+        relax_kernel, relax_all_kernel,
         stats_kernel, apply_kernel, forward_kernel, inverse_kernel;
 
     // Built once: parameters, mesh and binding tables.
@@ -245,7 +246,8 @@ struct VulkanDeformer::Impl {
     DescriptorPool apply_pool;    // rebuilt with the output target
     VkDescriptorSet drive_set = VK_NULL_HANDLE, lattice_set = VK_NULL_HANDLE,
                     stats_set = VK_NULL_HANDLE;
-    std::array<VkDescriptorSet, 3> relax_sets{};  // deformed→r0, r0→r1, r1→r0
+    std::array<VkDescriptorSet, 3> relax_sets{};  // deformed→r0, r0→r1, r1→r0 (spare: r1)
+    std::uint32_t relax_all_size = 0;             // workgroup size of relax_all_kernel
     std::vector<VkDescriptorSet> average_sets;  // one per bin chunk, then the faces' set
     std::vector<gpu::AveragePush> average_pushes;
     std::vector<VkDescriptorSet> apply_sets;
@@ -487,7 +489,15 @@ void VulkanDeformer::Impl::create_kernels(std::uint32_t wg, VkPipelineCache pipe
                                 sizeof(LatticePush), "match_lattice")
                          : make(simffd_spv_sheet_lattice, SIMFFD_LATTICE_DEFORMED,
                                 sizeof(LatticePush), "sheet_lattice");
-    relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_OUT, sizeof(RelaxPush), "relax");
+    relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_SPARE, sizeof(RelaxPush), "relax");
+    // A lattice with at most one vertex per invocation of the largest workgroup relaxes all
+    // K iterations in one dispatch of one workgroup (DESIGN §6).
+    const VkPhysicalDeviceLimits& limits = ctx->properties().limits;
+    relax_all_size = std::min({limits.maxComputeWorkGroupInvocations,
+                               limits.maxComputeWorkGroupSize[0], 1024u});
+    if (binding.lattice.vertex_count() <= relax_all_size)
+        relax_all_kernel = make(simffd_spv_relax, SIMFFD_RELAX_SPARE, sizeof(RelaxPush),
+                                "relax (all iterations)", relax_all_size);
     stats_kernel = make(simffd_spv_stats, SIMFFD_STATS_RESULT, sizeof(StatsPush), "stats");
     apply_kernel = make(simffd_spv_apply, SIMFFD_APPLY_OUTPUT, sizeof(ApplyPush), "apply");
     forward_kernel =
@@ -519,7 +529,7 @@ void VulkanDeformer::Impl::upload_all(std::span<const Upload> uploads) {
 
 void VulkanDeformer::Impl::build_static_sets() {
     using namespace gpu;
-    static_pool = create_pool(device, 6, 6);
+    static_pool = create_pool(device, 6, 7);
     const BufferRange p = whole(params);
 
     drive_set = allocate_set(device, static_pool, *drive_kernel);
@@ -537,7 +547,8 @@ void VulkanDeformer::Impl::build_static_sets() {
         relax_sets[s] = allocate_set(device, static_pool, *relax_kernel);
         const BufferRange relax_bindings[] = {
             whole(spring_offsets), whole(spring_neighbours), whole(spring_rest_lengths),
-            whole(pinned),         whole(*ins[s]),           whole(*outs[s])};
+            whole(pinned),         whole(*ins[s]),           whole(*outs[s]),
+            whole(relaxed[1])};
         detail::write_set(device, relax_sets[s], p, relax_bindings);
     }
 
@@ -840,8 +851,12 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     detail::barrier_compute_to_compute(cmd);
     timestamp(2);
 
-    const gpu::RelaxPush relax_push{lattice_vertices};
-    for (int it = 0; it < m.settings.relax.iterations; ++it) {
+    const gpu::RelaxPush relax_push{lattice_vertices, 0};
+    if (m.relax_all_kernel) {
+        const gpu::RelaxPush all{lattice_vertices, std::uint32_t(m.settings.relax.iterations)};
+        m.relax_all_kernel->dispatch(cmd, m.relax_sets[0], &all, m.relax_all_size);
+    }
+    for (int it = 0; !m.relax_all_kernel && it < m.settings.relax.iterations; ++it) {
         if (it > 0) detail::barrier_compute_to_compute(cmd);
         const VkDescriptorSet set = m.relax_sets[it == 0 ? 0 : (it % 2 == 1 ? 1 : 2)];
         m.relax_kernel->dispatch(cmd, set, &relax_push, lattice_vertices);
@@ -1210,10 +1225,12 @@ VulkanDeformer::DispatchShapes VulkanDeformer::dispatch_shapes() const {
     d.deform.dispatches = 2;
     // Relaxation (per lattice vertex, K iterations), then the stats: no mesh data.
     const std::uint32_t edges = std::uint32_t(m.binding.springs.edges.size());
+    const std::uint32_t K = std::uint32_t(m.settings.relax.iterations);
     d.relax.invocations =
-        std::uint64_t(m.settings.relax.iterations) * m.relax_kernel->dispatched_invocations(lattice_vertices) +
+        (m.relax_all_kernel ? m.relax_all_kernel->dispatched_invocations(m.relax_all_size)
+                            : K * m.relax_kernel->dispatched_invocations(lattice_vertices)) +
         m.stats_kernel->dispatched_invocations(std::max(edges, cells * std::uint32_t(kTetsPerCell)));
-    d.relax.dispatches = std::uint32_t(m.settings.relax.iterations) + 1;
+    d.relax.dispatches = (m.relax_all_kernel ? 1 : K) + 1;
     // Apply: one invocation per vertex.
     for (const gpu::ApplyPush& p : m.apply_pushes) {
         d.apply.invocations += m.apply_kernel->dispatched_invocations(p.vertex_count);

@@ -26,7 +26,7 @@ static_assert(sizeof(AveragePush) == 24);
 static_assert(sizeof(AverageFacesPush) == 4);
 static_assert(sizeof(DrivePush) == 8);
 static_assert(sizeof(LatticePush) == 8);
-static_assert(sizeof(RelaxPush) == 4);
+static_assert(sizeof(RelaxPush) == 8);
 static_assert(sizeof(StatsPush) == 8);
 static_assert(sizeof(ApplyPush) == 24);
 static_assert(sizeof(InverseGrid) == 112);
