@@ -23,11 +23,20 @@ const int SIMFFD_AVERAGE_BIN_AREAS = 3;     // float, one chunk
 const int SIMFFD_AVERAGE_TEMPERATURE = 4;   // float per vertex or triangle
 const int SIMFFD_AVERAGE_PYROLYSIS = 5;     // float per vertex or triangle
 const int SIMFFD_AVERAGE_BLOCK_SUMS = 6;    // vec4 per block: (Σ A·T, Σ A·dP/dt, Σ A, 0)
+const int SIMFFD_AVERAGE_BLOCK_VERTEX_OFFSETS = 7;  // uint[blocks + 1]: per-vertex form
+const int SIMFFD_AVERAGE_BLOCK_VERTICES = 8;        // uint: each block's distinct vertices
+const int SIMFFD_AVERAGE_BLOCK_VERTEX_WEIGHTS = 9;  // float: w_v = Σ A_t/3 in the block
+const int SIMFFD_AVERAGE_BLOCK_AREAS = 10;          // float per block: Σ A
+const int SIMFFD_AVERAGE_FACE_REFS = 11;            // uvec2 per face: reference vertex, triangle
+const int SIMFFD_AVERAGE_BLOCK_FACES = 12;          // uint per block: its face
 
 // average_faces.comp — level 2: one workgroup per proxy face over its block sums.
 const int SIMFFD_AVERAGE_FACES_BLOCK_OFFSETS = 1;  // uint[face_count + 1]: blocks per face
 const int SIMFFD_AVERAGE_FACES_BLOCK_SUMS = 2;     // vec4 per block
 const int SIMFFD_AVERAGE_FACES_FACE_VALUES = 3;    // vec4 per face: the means
+const int SIMFFD_AVERAGE_FACES_TEMPERATURE = 4;    // as average.comp's, for the reference
+const int SIMFFD_AVERAGE_FACES_PYROLYSIS = 5;
+const int SIMFFD_AVERAGE_FACES_FACE_REFS = 6;      // uvec2 per face
 
 // The reduction's shape, simffd::kAverageLanes / kAverageBlock (binding.hpp): both
 // averaging kernels run with this workgroup size; a block holds at most BLOCK entries.
@@ -131,6 +140,9 @@ struct AveragePush {
 
 struct AverageFacesPush {
     uint face_count;
+    uint per_triangle;
+    uint temperature_base;
+    uint pyrolysis_base;
 };
 
 struct DrivePush {

@@ -83,6 +83,54 @@ void build_average_blocks(FaceBins& bins) {
         bins.block_offsets[f + 1] = std::uint32_t(bins.block_starts.size());
     }
     bins.block_starts.push_back(faces ? bins.offsets[faces] : 0);
+    bins.block_faces.resize(bins.block_count());
+    bins.face_refs.assign(faces, glm::uvec2(0));
+    for (std::size_t f = 0; f < faces; ++f) {
+        for (std::uint32_t b = bins.block_offsets[f]; b < bins.block_offsets[f + 1]; ++b)
+            bins.block_faces[b] = std::uint32_t(f);
+        if (bins.offsets[f] == bins.offsets[f + 1]) continue;
+        const std::uint32_t e = bins.offsets[f];
+        bins.face_refs[f] = {e < bins.corners.size() ? bins.corners[e].x : 0u, bins.triangles[e]};
+    }
+
+    const std::size_t blocks = bins.block_count();
+    bins.block_vertex_offsets.assign(blocks + 1, 0);
+    bins.block_vertices.clear();
+    bins.block_vertex_weights.clear();
+    bins.block_areas.assign(blocks, 0.0f);
+    if (bins.corners.size() != bins.triangles.size()) return;  // no vertex indices: per triangle only
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> corners;  // (vertex, entry)
+    for (std::size_t b = 0; b < blocks; ++b) {
+        const std::uint32_t begin = bins.block_starts[b], end = bins.block_starts[b + 1];
+        // Σ A over the block with the per-triangle lane split and tree (fields.cpp).
+        float lanes[kAverageLanes] = {};
+        for (std::uint32_t e = begin; e < end; ++e)
+            lanes[(e - begin) % kAverageLanes] = lanes[(e - begin) % kAverageLanes] + bins.areas[e];
+        for (std::uint32_t s = kAverageLanes / 2; s > 0; s /= 2)
+            for (std::uint32_t i = 0; i < s; ++i) lanes[i] = lanes[i] + lanes[i + s];
+        bins.block_areas[b] = lanes[0];
+        // w_v = Σ A_t/3 over the block's triangles at v, added in entry order.
+        corners.clear();
+        for (std::uint32_t e = begin; e < end; ++e)
+            for (int c = 0; c < 3; ++c) corners.push_back({bins.corners[e][c], e});
+        std::sort(corners.begin(), corners.end());
+        for (std::size_t i = 0; i < corners.size();) {
+            const std::uint32_t v = corners[i].first;
+            float w = 0.0f;
+            for (; i < corners.size() && corners[i].first == v; ++i)
+                w = w + bins.areas[corners[i].second] / 3.0f;
+            bins.block_vertices.push_back(v);
+            bins.block_vertex_weights.push_back(w);
+        }
+        bins.block_vertex_offsets[b + 1] = std::uint32_t(bins.block_vertices.size());
+    }
+}
+
+std::uint32_t FaceBins::max_block_vertices() const {
+    std::uint32_t most = 0;
+    for (std::size_t b = 0; b + 1 < block_vertex_offsets.size(); ++b)
+        most = std::max(most, block_vertex_offsets[b + 1] - block_vertex_offsets[b]);
+    return most;
 }
 
 std::uint32_t FaceBins::max_face_blocks() const {

@@ -30,6 +30,21 @@ std::size_t proxy_face_count(const Lattice& lattice, Model model);
 // kAverageBlock / kAverageLanes of them) and then by a fixed pairwise tree over the lanes
 // (lane i += lane i + s for s = kAverageLanes/2, ..., 1). A face's block sums are reduced
 // the same way: lane i sums blocks i, i + kAverageLanes, ... in order, then the tree.
+//
+// Per-vertex fields are summed in the per-vertex form: a block's Σ_t A_t·(x_a+x_b+x_c)/3
+// is Σ_v w_v·x_v with w_v = Σ A_t/3 over the block's triangles t ∋ v (precomputed here,
+// in block entry order), which reads each vertex value once instead of once per triangle
+// and divides nothing. Lane i takes the block's vertices i, i + kAverageLanes, ... (at
+// most 3·kAverageBlock / kAverageLanes), then the same tree. The NaN = no-data rule stays
+// exact: a non-finite value makes the block's T or dP/dt sum non-finite (the weights are
+// finite and > 0), and such a block is summed again per triangle as above, leaving out
+// exactly the triangles with a non-finite vertex value.
+//
+// Every value is summed relative to its face's reference value x_r (the face's first
+// triangle's first vertex, or its first triangle for per-triangle fields; 0 where that is
+// no data): a face stores x_r + Σ w·(x − x_r) / Σ A, so a uniform field averages to
+// exactly itself (no drive between faces of equal temperature), and the sums are of
+// small, centred terms.
 inline constexpr std::uint32_t kAverageLanes = 64;
 inline constexpr std::uint32_t kAverageBlock = 256;
 static_assert(kAverageBlock % kAverageLanes == 0 && kAverageBlock <= 1024);
@@ -46,15 +61,26 @@ struct FaceBins {
     std::vector<glm::uvec3> corners;
     std::vector<std::uint32_t> block_starts;   // block_count() + 1
     std::vector<std::uint32_t> block_offsets;  // face_count() + 1
+    // The per-vertex form: block b's distinct vertices (ascending) are
+    // block_vertices[block_vertex_offsets[b] .. block_vertex_offsets[b+1]) with weights
+    // w_v in block_vertex_weights; block_areas[b] is Σ A_t over the block (the
+    // per-triangle lane split and tree of its areas).
+    std::vector<std::uint32_t> block_vertex_offsets;  // block_count() + 1
+    std::vector<std::uint32_t> block_vertices;
+    std::vector<float> block_vertex_weights;
+    std::vector<float> block_areas;
+    std::vector<std::uint32_t> block_faces;  // the face of each block
+    std::vector<glm::uvec2> face_refs;       // per face: (reference vertex, reference triangle)
     std::size_t face_count() const { return offsets.empty() ? 0 : offsets.size() - 1; }
     std::size_t block_count() const { return block_starts.empty() ? 0 : block_starts.size() - 1; }
     // The most blocks any one face has (what one lane of the second level loops over is
-    // ceil(this / kAverageLanes)).
+    // ceil(this / kAverageLanes)), and the most distinct vertices any block has.
     std::uint32_t max_face_blocks() const;
+    std::uint32_t max_block_vertices() const;
 };
 
-// Cuts the entries of `bins` into blocks (fills block_starts and block_offsets from
-// offsets); bin_triangles calls it.
+// Cuts the entries of `bins` into blocks and builds their per-vertex tables (from offsets,
+// corners and areas); bin_triangles calls it.
 void build_average_blocks(FaceBins& bins);
 
 // Assign every triangle once to a proxy face (cylindrical map for the match, orthogonal for

@@ -367,13 +367,17 @@ TEST(AveragingOrder, AgreesWithDoublePrecisionOnALargeMeshWithNoData) {
     Mesh m = make_matchstick(200000);
     MeshView v = m.view();
     FaceBins b = bin_triangles(v, fit_match_lattice(v, 20), Model::match);
+    // No data nowhere (every block in the per-vertex form), rarely (a few blocks summed per
+    // triangle) and often (most blocks).
+    for (float rate : {0.0f, 1e-4f, 0.01f}) {
+    SCOPED_TRACE("no-data rate " + std::to_string(rate));
     Rng rng(11);
     std::vector<float> T(v.vertex_count), P(v.vertex_count);
     for (std::size_t i = 0; i < T.size(); ++i) {
         T[i] = rng.uni(300, 1200);
         P[i] = rng.uni(0, 0.05f);
-        if (rng.uni() < 0.01f) T[i] = kNaN;
-        if (rng.uni() < 0.01f) P[i] = kInf;
+        if (rng.uni() < rate) T[i] = kNaN;
+        if (rng.uni() < rate) P[i] = kInf;
     }
     std::vector<glm::vec4> f;
     average_faces(b, v, {T.data(), P.data(), T.size(), FieldDomain::per_vertex}, f);
@@ -383,6 +387,7 @@ TEST(AveragingOrder, AgreesWithDoublePrecisionOnALargeMeshWithNoData) {
         EXPECT_NEAR(f[i].x, want[i].x, 1e-6 * std::abs(want[i].x) + 1e-6) << "face " << i;
         EXPECT_NEAR(f[i].y, want[i].y, 1e-6 * std::abs(want[i].y) + 1e-12) << "face " << i;
         EXPECT_NEAR(f[i].z, want[i].z, 1e-6 * want[i].z) << "face " << i;
+    }
     }
 }
 

@@ -32,7 +32,9 @@ TEST_F(Dispatch, MeshStagesAreParallelWithBoundedSerialWork) {
         const auto shape = gpu.dispatch_shapes();
         EXPECT_GE(shape.average.invocations, V / 16);
         EXPECT_LE(shape.average.serial_max, 1024u);
-        EXPECT_LE(shape.average.serial_max, kAverageBlock / kAverageLanes);
+        // A lane: <= 3·BLOCK/LANES block vertices, plus BLOCK/LANES triangles when the
+        // block holds no-data values.
+        EXPECT_LE(shape.average.serial_max, 4 * kAverageBlock / kAverageLanes);
         EXPECT_GE(shape.apply.invocations, V);
         EXPECT_EQ(shape.apply.serial_max, 1u);
         // From the tables themselves: no block longer than kAverageBlock entries, and the

@@ -213,7 +213,8 @@ struct VulkanDeformer::Impl {
         stats_kernel, apply_kernel, forward_kernel, inverse_kernel;
 
     // Built once: parameters, mesh and binding tables.
-    Buffer params, block_starts, block_offsets, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
+    Buffer params, block_starts, block_offsets, block_vertex_offsets, block_vertices,
+        block_vertex_weights, block_areas, block_faces, face_refs, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
         spring_neighbours, spring_rest_lengths, pinned, edges, edge_rest_lengths, rest_vertices;
     // Per-step stage outputs; relaxed[(K−1)%2] holds the relaxed lattice.
     Buffer block_sums, face_values, drive, state, lattice_deformed, relaxed[2];
@@ -250,6 +251,7 @@ struct VulkanDeformer::Impl {
     std::uint32_t relax_all_size = 0;             // workgroup size of relax_all_kernel
     std::vector<VkDescriptorSet> average_sets;  // one per bin chunk, then the faces' set
     std::vector<gpu::AveragePush> average_pushes;
+    gpu::AverageFacesPush average_faces_push{};
     std::vector<VkDescriptorSet> apply_sets;
     std::vector<gpu::ApplyPush> apply_pushes;
 
@@ -395,6 +397,14 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
                  MemoryUse::device);
     arena.create(block_starts, bytes(binding.faces.block_starts), kStorage, MemoryUse::device);
     arena.create(block_offsets, bytes(binding.faces.block_offsets), kStorage, MemoryUse::device);
+    arena.create(block_vertex_offsets, bytes(binding.faces.block_vertex_offsets), kStorage,
+                 MemoryUse::device);
+    arena.create(block_vertices, bytes(binding.faces.block_vertices), kStorage, MemoryUse::device);
+    arena.create(block_vertex_weights, bytes(binding.faces.block_vertex_weights), kStorage,
+                 MemoryUse::device);
+    arena.create(block_areas, bytes(binding.faces.block_areas), kStorage, MemoryUse::device);
+    arena.create(block_faces, bytes(binding.faces.block_faces), kStorage, MemoryUse::device);
+    arena.create(face_refs, bytes(binding.faces.face_refs), kStorage, MemoryUse::device);
     arena.create(bin_entries, bytes(host_entries), kStorage, MemoryUse::device);
     arena.create(bin_areas, bytes(binding.faces.areas), kStorage, MemoryUse::device);
     arena.create(rest_lattice, bytes(host_rest_lattice), kStorage, MemoryUse::device);
@@ -430,6 +440,14 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
         {&params, &host_params, sizeof host_params},
         {&block_starts, binding.faces.block_starts.data(), bytes(binding.faces.block_starts)},
         {&block_offsets, binding.faces.block_offsets.data(), bytes(binding.faces.block_offsets)},
+        {&block_vertex_offsets, binding.faces.block_vertex_offsets.data(),
+         bytes(binding.faces.block_vertex_offsets)},
+        {&block_vertices, binding.faces.block_vertices.data(), bytes(binding.faces.block_vertices)},
+        {&block_vertex_weights, binding.faces.block_vertex_weights.data(),
+         bytes(binding.faces.block_vertex_weights)},
+        {&block_areas, binding.faces.block_areas.data(), bytes(binding.faces.block_areas)},
+        {&block_faces, binding.faces.block_faces.data(), bytes(binding.faces.block_faces)},
+        {&face_refs, binding.faces.face_refs.data(), bytes(binding.faces.face_refs)},
         {&bin_entries, host_entries.data(), bytes(host_entries)},
         {&bin_areas, binding.faces.areas.data(), bytes(binding.faces.areas)},
         {&rest_lattice, host_rest_lattice.data(), bytes(host_rest_lattice)},
@@ -478,10 +496,10 @@ void VulkanDeformer::Impl::create_kernels(std::uint32_t wg, VkPipelineCache pipe
                                         pipeline_cache);
     };
     // The averaging kernels' workgroup is the reduction's lane count, whatever `wg`.
-    average_kernel = make(simffd_spv_average, SIMFFD_AVERAGE_BLOCK_SUMS, sizeof(AveragePush),
+    average_kernel = make(simffd_spv_average, SIMFFD_AVERAGE_BLOCK_FACES, sizeof(AveragePush),
                           "average", SIMFFD_AVERAGE_LANES);
     average_faces_kernel =
-        make(simffd_spv_average_faces, SIMFFD_AVERAGE_FACES_FACE_VALUES,
+        make(simffd_spv_average_faces, SIMFFD_AVERAGE_FACES_FACE_REFS,
              sizeof(AverageFacesPush), "average_faces", SIMFFD_AVERAGE_LANES);
     drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
     lattice_kernel = binding.model == Model::match
@@ -586,7 +604,10 @@ void VulkanDeformer::Impl::build_average_sets() {
                                                   : bind_field(device_fields.pyrolysis_rate,
                                                                device_fields.pyrolysis_rate_offset);
 
-    DescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()) + 1, 6);
+    // Bound whole, like the field arrays (a little more than one entry per vertex).
+    check_binding_size(binding.faces.block_vertices.size() * sizeof(float),
+                       "the averaging's per-vertex table (4 bytes a block vertex)");
+    DescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()) + 1, 12);
     std::vector<VkDescriptorSet> sets;
     std::vector<gpu::AveragePush> pushes;
     {
@@ -603,7 +624,13 @@ void VulkanDeformer::Impl::build_average_sets() {
                 {bin_areas.handle(), chunk.first * sizeof(float), n * sizeof(float)},
                 temperature.range,
                 pyrolysis.range,
-                whole(block_sums)};
+                whole(block_sums),
+                whole(block_vertex_offsets),
+                whole(block_vertices),
+                whole(block_vertex_weights),
+                whole(block_areas),
+                whole(face_refs),
+                whole(block_faces)};
             detail::write_set(device, set, whole(params), bindings);
             // The chunk's blocks: those starting within its entries.
             const auto first_block_at = [&](std::uint32_t entry) {
@@ -621,9 +648,13 @@ void VulkanDeformer::Impl::build_average_sets() {
             pushes.push_back(push);
         }
         VkDescriptorSet set = allocate_set(device, pool, *average_faces_kernel);
-        const BufferRange bindings[] = {whole(block_offsets), whole(block_sums), whole(face_values)};
+        const BufferRange bindings[] = {whole(block_offsets), whole(block_sums),
+                                        whole(face_values),   temperature.range,
+                                        pyrolysis.range,      whole(face_refs)};
         detail::write_set(device, set, whole(params), bindings);
         sets.push_back(set);
+        average_faces_push = {std::uint32_t(binding.faces.face_count()), per_triangle ? 1u : 0u,
+                              temperature.base, pyrolysis.base};
     }
     average_pool = std::move(pool);
     average_sets = std::move(sets);
@@ -687,9 +718,8 @@ void VulkanDeformer::Impl::record_average(VkCommandBuffer cmd) const {
         average_kernel->dispatch(cmd, average_sets[c], &average_pushes[c],
                                  average_pushes[c].block_count * gpu::SIMFFD_AVERAGE_LANES);
     detail::barrier_compute_to_compute(cmd);
-    const gpu::AverageFacesPush push{std::uint32_t(binding.faces.face_count())};
-    average_faces_kernel->dispatch(cmd, average_sets.back(), &push,
-                                   push.face_count * gpu::SIMFFD_AVERAGE_LANES);
+    average_faces_kernel->dispatch(cmd, average_sets.back(), &average_faces_push,
+                                   average_faces_push.face_count * gpu::SIMFFD_AVERAGE_LANES);
 }
 
 void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
@@ -1215,7 +1245,9 @@ VulkanDeformer::DispatchShapes VulkanDeformer::dispatch_shapes() const {
     const std::uint32_t faces = std::uint32_t(bins.face_count());
     d.average.invocations += m.average_faces_kernel->dispatched_invocations(faces * lanes);
     d.average.dispatches += faces > 0;
-    d.average.serial_max = std::max((longest_block + lanes - 1) / lanes,
+    // A block with no-data values runs both its passes: vertices, then triangles.
+    d.average.serial_max = std::max((bins.max_block_vertices() + lanes - 1) / lanes +
+                                        (longest_block + lanes - 1) / lanes,
                                     (bins.max_face_blocks() + lanes - 1) / lanes);
     // Drive (per cell) and lattice (per lattice vertex): no mesh data.
     const std::uint32_t cells = std::uint32_t(m.binding.lattice.cell_count());

@@ -23,7 +23,7 @@ static_assert(sizeof(GpuParams) == 320);
 static_assert(offsetof(GpuParams, object_to_world) == 96);
 static_assert(offsetof(GpuParams, relax) == 304);
 static_assert(sizeof(AveragePush) == 24);
-static_assert(sizeof(AverageFacesPush) == 4);
+static_assert(sizeof(AverageFacesPush) == 16);
 static_assert(sizeof(DrivePush) == 8);
 static_assert(sizeof(LatticePush) == 8);
 static_assert(sizeof(RelaxPush) == 8);
