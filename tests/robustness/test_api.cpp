@@ -399,7 +399,11 @@ TEST_P(Api, BadFieldsAndTimeStepsAreRejectedAndTheStateIsUntouched) {
 }
 
 // NaN/Inf field values are "no data": the output equals the output with those triangles'
-// fields absent (the same mesh without those triangles), bit for bit, and stays finite.
+// fields absent (the same mesh without those triangles), and stays finite. To rounding, not
+// bit for bit: the averaging is a fixed-order parallel reduction (issue 12: blocks, lanes,
+// a tree, and the per-vertex form for blocks without no-data values), so removing
+// triangles moves the others to other lanes; face values agree to 1e-5 relative, the rest
+// of the step to 1e-4 of the object size.
 TEST_P(Api, NonFiniteFieldsEqualAbsentTriangles) {
     for (Model model : {Model::match, Model::sheet})
         for (FieldDomain domain : {FieldDomain::per_triangle, FieldDomain::per_vertex}) {
@@ -444,7 +448,18 @@ TEST_P(Api, NonFiniteFieldsEqualAbsentTriangles) {
             }
             const StageData sa = stages(*a), sb = stages(*b);
             EXPECT_TRUE(finite_and_bounded(sa));
-            EXPECT_TRUE(stages_equal(sa, sb));
+            ASSERT_EQ(sa.face_values.size(), sb.face_values.size());
+            for (std::size_t f = 0; f < sa.face_values.size(); ++f)
+                for (int c = 0; c < 3; ++c)
+                    EXPECT_NEAR(sa.face_values[f][c], sb.face_values[f][c],
+                                1e-5f * std::abs(sb.face_values[f][c]) + 1e-30f)
+                        << "face " << f << " component " << c;
+            float size = 0.0f, worst = 0.0f;
+            for (std::size_t v = 0; v < m.positions.size(); ++v) {
+                size = std::max(size, glm::length(m.positions[v] - m.positions[0]));
+                worst = std::max(worst, glm::length(sa.positions[v] - sb.positions[v]));
+            }
+            EXPECT_LE(worst, 1e-4f * size);
             float moved = 0.0f;
             for (std::size_t v = 0; v < m.positions.size(); ++v)
                 moved = std::max(moved, glm::length(sa.positions[v] - m.positions[v]));
