@@ -62,7 +62,7 @@ Scenario sheet_scenario(std::size_t vertices) {
     s.settings.model = Model::sheet;
     s.settings.sheet.cells_x = 12;
     s.settings.sheet.cells_y = 10;
-    s.settings.sheet.alpha = 1.5e-3f;
+    s.settings.sheet.alpha = 1.5e-3f;  // 2e-3 over-stretches to 2.7x, where relaxation jumps
     s.settings.relax.tau = 0.02f;
     s.settings.relax.iterations = 8;
     s.side = sheet_side;
