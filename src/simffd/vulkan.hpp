@@ -167,7 +167,13 @@ struct VulkanDeformerOptions {
 // stride) and the triangle bin tables (20 bytes a binned triangle) are split into chunks
 // that each fit one storage-buffer binding, so mesh size is bounded by device memory and
 // maxBufferSize only. The field arrays are bound whole: count·4 bytes must fit one binding
-// (32M vertices or triangles at 128 MiB), as must the lattice tables (always small).
+// (32M vertices or triangles at 128 MiB), as must the lattice tables (always small) and the
+// averaging's per-vertex table (4 bytes per block vertex, about 1.2 per mesh vertex).
+//
+// Averaging (DESIGN §3): a two-level fixed-order reduction over blocks of at most 256 bin
+// entries (simffd::FaceBins), 64 invocations per block and per face, the same additions
+// as simffd::average_faces: bit-identical reruns, and the CPU's bits where the driver
+// rounds division correctly and contracts nothing marked `precise` (lavapipe does).
 class VulkanDeformer final : public simffd::Deformer {
 public:
     // Builds the binding (simffd::make_binding), uploads mesh and tables once and creates
