@@ -3,6 +3,7 @@
 // proportional to the mesh), memory sub-allocation, the caller's pipeline cache, and
 // stats() reading only completed steps.
 #include <cstring>
+#include <tuple>
 
 #include "gpu_test_support.hpp"
 
@@ -94,17 +95,20 @@ TEST_F(Dispatch, SmallLatticesRelaxInOneDispatch) {
     vk::VulkanDeformer small(ctx_, match.view(), ms), large(ctx_, sheet.view(), ss);
     EXPECT_EQ(small.dispatch_shapes().relax.dispatches, 1u + 1u);  // relax + stats
     EXPECT_EQ(large.dispatch_shapes().relax.dispatches, std::uint32_t(ss.relax.iterations) + 1u);
-    const Fields f = burn_fields(match.positions, [](glm::vec3 p) { return p.z / 0.11f; }, 8, 2u);
-    small.step(f.view(), 1.0f);
-    StageData g;
-    small.read_stages(g);
-    std::vector<glm::vec3> want = g.lattice_deformed;
-    const Binding& b = small.binding();
-    relax(b.springs, b.pinned, want, ms.relax);
-    EXPECT_GT(max_stretch(b.springs, g.lattice_deformed), 1.0f + ms.relax.tau);
-    expect_close("relaxed lattice", g.lattice_relaxed, want, 1e-6f * object_size(b));
-    if (ctx_->device_name().find("llvmpipe") != std::string::npos) {
-        EXPECT_TRUE(same_bits(g.lattice_relaxed, want)) << "relaxation not bit-exact";
+    const Fields fm = burn_fields(match.positions, [](glm::vec3 p) { return p.z / 0.11f; }, 8, 2u);
+    const Fields fs = burn_fields(sheet.positions, [](glm::vec3 p) { return p.z > 0 ? p.x : -p.x; }, 8, 2u);
+    for (auto [gpu, settings, fields] : {std::tuple{&small, &ms, &fm}, std::tuple{&large, &ss, &fs}}) {
+        gpu->step(fields->view(), 1.0f);
+        StageData g;
+        gpu->read_stages(g);
+        std::vector<glm::vec3> want = g.lattice_deformed;
+        const Binding& b = gpu->binding();
+        relax(b.springs, b.pinned, want, settings->relax);
+        EXPECT_GT(max_stretch(b.springs, g.lattice_deformed), 1.0f + settings->relax.tau);
+        expect_close("relaxed lattice", g.lattice_relaxed, want, 1e-6f * object_size(b));
+        if (ctx_->device_name().find("llvmpipe") != std::string::npos) {
+            EXPECT_TRUE(same_bits(g.lattice_relaxed, want)) << "relaxation not bit-exact";
+        }
     }
 }
 
