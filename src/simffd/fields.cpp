@@ -1,6 +1,7 @@
 #include <simffd/fields.hpp>
 
 #include <algorithm>
+#include <cstdint>
 #include <string>
 
 #include <simffd/detail/parallel.hpp>
@@ -23,29 +24,95 @@ void validate_fields(const FieldsView& fields, const MeshView& mesh) {
 
 namespace {
 
-// One face's sum, in CSR order: simffd_face_accumulate is the sequential chain the GPU
-// runs too. (Forming the triangle values a block ahead of the chain, with or without
-// software prefetch, and interleaving several faces were both measured slower.)
+// The fixed pairwise tree over the lanes of one block or face (FaceBins): the same adds
+// in the same order as the shared-memory tree of shaders/average_blocks.comp and
+// average_faces.comp, so both backends round alike.
+glm::vec3 lane_tree(glm::vec3 (&lanes)[kAverageLanes]) {
+    for (std::uint32_t s = kAverageLanes / 2; s > 0; s /= 2)
+        for (std::uint32_t i = 0; i < s; ++i) lanes[i] = lanes[i] + lanes[i + s];
+    return lanes[0];
+}
+
+// One block's (Σ A·T, Σ A·dP/dt, Σ A) over its finite triangles. Lane i takes entries
+// begin + i + k·kAverageLanes for k = 0, 1, ...: walking the entries in order visits each
+// lane's entries in that same order. simffd_face_accumulate drops no-data triangles.
 template <bool PerVertex>
-glm::vec4 face_value(const FaceBins& bins, const MeshView& mesh, const FieldsView& fields,
-                     std::size_t f) {
-    glm::vec3 sum(0.0f);
-    for (std::uint32_t e = bins.offsets[f]; e < bins.offsets[f + 1]; ++e) {
-        const std::uint32_t t = bins.triangles[e];
-        float temperature, rate;
-        if constexpr (PerVertex) {
-            const std::uint32_t* tri = mesh.indices + 3 * std::size_t(t);
-            temperature = shared::simffd_triangle_value(fields.temperature[tri[0]], fields.temperature[tri[1]],
-                                                        fields.temperature[tri[2]]);
-            rate = shared::simffd_triangle_value(fields.pyrolysis_rate[tri[0]], fields.pyrolysis_rate[tri[1]],
-                                                 fields.pyrolysis_rate[tri[2]]);
-        } else {
-            temperature = fields.temperature[t];
-            rate = fields.pyrolysis_rate[t];
+glm::vec3 block_sum(const FaceBins& bins, const FieldsView& fields, std::uint32_t begin,
+                    std::uint32_t end, glm::vec2 ref) {
+    glm::vec3 lanes[kAverageLanes];
+    for (glm::vec3& l : lanes) l = glm::vec3(0.0f);
+    const float* const T = fields.temperature;
+    const float* const P = fields.pyrolysis_rate;
+    // Row k of the block is entries begin + k·kAverageLanes + i, i the lane: rows in order
+    // give each lane its entries in order. The triangle values of a row are formed first
+    // (independent gathers), then added lane by lane.
+    float t[kAverageLanes], p[kAverageLanes];
+    for (std::uint32_t row = begin; row < end; row += kAverageLanes) {
+        const std::uint32_t n = std::min(kAverageLanes, end - row);
+        for (std::uint32_t i = 0; i < n; ++i) {
+            if constexpr (PerVertex) {
+                const glm::uvec3 c = bins.corners[row + i];
+                t[i] = shared::simffd_triangle_value(T[c.x], T[c.y], T[c.z]);
+                p[i] = shared::simffd_triangle_value(P[c.x], P[c.y], P[c.z]);
+            } else {
+                const std::uint32_t tri = bins.triangles[row + i];
+                t[i] = T[tri];
+                p[i] = P[tri];
+            }
         }
-        sum = shared::simffd_face_accumulate(sum, bins.areas[e], temperature, rate);
+        for (std::uint32_t i = 0; i < n; ++i)
+            lanes[i] = shared::simffd_face_accumulate(lanes[i], bins.areas[row + i], t[i] - ref.x,
+                                                      p[i] - ref.y);
     }
-    return shared::simffd_face_mean(sum);
+    return lane_tree(lanes);
+}
+
+// One block in the per-vertex form: (Σ w·T, Σ w·dP/dt) over its distinct vertices, lane i
+// taking vertices i, i + kAverageLanes, ..., then the tree; the block's area from the
+// table. A non-finite sum means some vertex value is no data: the block is summed per
+// triangle instead, which leaves out exactly the triangles that touch it.
+glm::vec3 block_sum_per_vertex(const FaceBins& bins, const FieldsView& fields, std::size_t b,
+                               glm::vec2 ref) {
+    glm::vec2 lanes[kAverageLanes];
+    for (glm::vec2& l : lanes) l = glm::vec2(0.0f);
+    const float* const T = fields.temperature;
+    const float* const P = fields.pyrolysis_rate;
+    const std::uint32_t begin = bins.block_vertex_offsets[b], end = bins.block_vertex_offsets[b + 1];
+    for (std::uint32_t row = begin; row < end; row += kAverageLanes) {
+        const std::uint32_t n = std::min(kAverageLanes, end - row);
+        for (std::uint32_t i = 0; i < n; ++i) {
+            const std::uint32_t v = bins.block_vertices[row + i];
+            const float w = bins.block_vertex_weights[row + i];
+            lanes[i] = lanes[i] + glm::vec2(w * (T[v] - ref.x), w * (P[v] - ref.y));
+        }
+    }
+    for (std::uint32_t s = kAverageLanes / 2; s > 0; s /= 2)
+        for (std::uint32_t i = 0; i < s; ++i) lanes[i] = lanes[i] + lanes[i + s];
+    if (!shared::simffd_is_finite(lanes[0].x) || !shared::simffd_is_finite(lanes[0].y))
+        return block_sum<true>(bins, fields, bins.block_starts[b], bins.block_starts[b + 1], ref);
+    return glm::vec3(lanes[0], bins.block_areas[b]);
+}
+
+// A face's mean from its blocks' sums: lane i sums blocks i, i + kAverageLanes, ... in
+// order, then the tree.
+glm::vec4 face_mean(const std::vector<glm::vec3>& block_sums, std::uint32_t begin,
+                    std::uint32_t end, glm::vec2 ref) {
+    glm::vec3 lanes[kAverageLanes];
+    for (glm::vec3& l : lanes) l = glm::vec3(0.0f);
+    for (std::uint32_t b = begin, lane = 0; b < end; ++b, lane = (lane + 1) % kAverageLanes)
+        lanes[lane] = lanes[lane] + block_sums[b];
+    const glm::vec3 sum = lane_tree(lanes);
+    return sum.z > 0.0f ? glm::vec4(ref.x + sum.x / sum.z, ref.y + sum.y / sum.z, sum.z, 0.0f)
+                        : glm::vec4(0.0f);
+}
+
+// A face's reference value (FaceBins): its reference vertex's or triangle's, 0 for a
+// component that is no data.
+glm::vec2 face_ref(const FaceBins& bins, const FieldsView& fields, std::size_t f) {
+    const std::uint32_t i =
+        fields.domain == FieldDomain::per_vertex ? bins.face_refs[f].x : bins.face_refs[f].y;
+    const float t = fields.temperature[i], p = fields.pyrolysis_rate[i];
+    return {shared::simffd_is_finite(t) ? t : 0.0f, shared::simffd_is_finite(p) ? p : 0.0f};
 }
 
 }  // namespace
@@ -57,19 +124,28 @@ void average_faces(const FaceBins& bins, const MeshView& mesh, const FieldsView&
     const std::size_t faces = bins.face_count();
     face_values.assign(faces, glm::vec4(0.0f));
     if (faces == 0) return;
-    // Split by triangles, not faces (their sizes differ widely): the chunk [b, e) of bin
-    // entries owns the faces whose lists start in it; the last chunk also owns the empty
-    // faces at the end.
-    const std::size_t entries = bins.offsets[faces];
-    const auto first_face_at = [&](std::size_t entry) {
-        return std::size_t(std::lower_bound(bins.offsets.begin(), bins.offsets.begin() + std::ptrdiff_t(faces),
-                                            std::uint32_t(entry)) - bins.offsets.begin());
-    };
-    detail::parallel_for(std::max<std::size_t>(entries, 1), threads, [&](std::size_t b, std::size_t e) {
-        const std::size_t f_end = e >= entries ? faces : first_face_at(e);
-        for (std::size_t f = first_face_at(b); f < f_end; ++f)
-            face_values[f] = per_vertex ? face_value<true>(bins, mesh, fields, f)
-                                        : face_value<false>(bins, mesh, fields, f);
+    if (per_vertex && (bins.corners.size() != bins.triangles.size() ||
+                       bins.block_vertex_offsets.size() != bins.block_count() + 1))
+        throw Error("average_faces: the bins have no vertex tables (build them with bin_triangles)");
+    if (bins.block_offsets.size() != faces + 1 || bins.face_refs.size() != faces)
+        throw Error("average_faces: the bins have no blocks (call build_average_blocks)");
+    // Every block is a pure function of its entries, every face of its blocks' sums, so
+    // the split over threads cannot change a bit.
+    const std::size_t blocks = bins.block_count();
+    std::vector<glm::vec2> refs(faces);
+    for (std::size_t f = 0; f < faces; ++f)
+        refs[f] = bins.offsets[f] < bins.offsets[f + 1] ? face_ref(bins, fields, f) : glm::vec2(0.0f);
+    std::vector<glm::vec3> block_sums(blocks);
+    detail::parallel_for(blocks, threads, 16, [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k)
+            block_sums[k] = per_vertex
+                                ? block_sum_per_vertex(bins, fields, k, refs[bins.block_faces[k]])
+                                : block_sum<false>(bins, fields, bins.block_starts[k],
+                                                   bins.block_starts[k + 1], refs[bins.block_faces[k]]);
+    });
+    detail::parallel_for(faces, threads, 1024, [&](std::size_t b, std::size_t e) {
+        for (std::size_t f = b; f < e; ++f)
+            face_values[f] = face_mean(block_sums, bins.block_offsets[f], bins.block_offsets[f + 1], refs[f]);
     });
 }
 

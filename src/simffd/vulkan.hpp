@@ -183,7 +183,12 @@ struct VulkanDeformerOptions {
     // maxStorageBufferRange (128 MiB on lavapipe, 4 GiB on most desktop GPUs); a smaller
     // value caps it, so tests exercise the chunked path on small meshes.
     VkDeviceSize max_binding_bytes = 0;
-    std::uint32_t workgroup_size = 64;  // local_size_x of every kernel
+    std::uint32_t workgroup_size = 64;  // local_size_x of every kernel (but the averaging's)
+    // The renderer's pipeline cache, used when simffd creates its compute pipelines (once,
+    // in the constructor), so they load from and add to it; VK_NULL_HANDLE: none. simffd
+    // does not keep it: it may be destroyed once the constructor has returned. The caller
+    // synchronizes access to it (Vulkan's rule for pipeline caches).
+    VkPipelineCache pipeline_cache = VK_NULL_HANDLE;
 };
 
 // The Vulkan backend: the same stages, inputs and per-stage outputs as simffd::CpuDeformer.
@@ -192,7 +197,13 @@ struct VulkanDeformerOptions {
 // stride) and the triangle bin tables (20 bytes a binned triangle) are split into chunks
 // that each fit one storage-buffer binding, so mesh size is bounded by device memory and
 // maxBufferSize only. The field arrays are bound whole: count·4 bytes must fit one binding
-// (32M vertices or triangles at 128 MiB), as must the lattice tables (always small).
+// (32M vertices or triangles at 128 MiB), as must the lattice tables (always small) and the
+// averaging's per-vertex table (4 bytes per block vertex, about 1.2 per mesh vertex).
+//
+// Averaging (DESIGN §3): a two-level fixed-order reduction over blocks of at most 256 bin
+// entries (simffd::FaceBins), 64 invocations per block and per face, the same additions
+// as simffd::average_faces: bit-identical reruns, and the CPU's bits where the driver
+// rounds division correctly and contracts nothing marked `precise` (lavapipe does).
 //
 // Thread safety: as Deformer, and as its Context: no call on it may overlap a call on
 // any other object of the same Context (including map_rest_to_world/map_world_to_rest and
@@ -203,6 +214,9 @@ public:
     // every pipeline. The output goes to an internal buffer until set_output() is called.
     VulkanDeformer(std::shared_ptr<Context> context, const MeshView& mesh,
                    const DeformerSettings& settings, const VulkanDeformerOptions& options = {});
+    // Waits for nothing: simffd's own submissions are complete when its calls return; work
+    // the caller submitted with record()'s command buffers must have completed (simffd
+    // never calls vkDeviceWaitIdle, the device may be busy with the renderer's work).
     ~VulkanDeformer() override;
     VulkanDeformer(const VulkanDeformer&) = delete;
     VulkanDeformer& operator=(const VulkanDeformer&) = delete;
@@ -232,7 +246,9 @@ public:
     void reset() override;
     // Reads every stage's latest output back (waits for the device).
     void read_stages(StageData& out) override;
-    // Statistics of the latest completed step (step() or a finished record()).
+    // Statistics of the latest completed step (step(), or a record() whose submission has
+    // finished: each record() ends by setting an event that this checks; never blocks, and
+    // never reads a step still in flight). After reset(): the rest shape's (1, 1, 0).
     StepStats stats() const override;
     const Binding& binding() const override;
     // GPU times of the latest step whose submission has completed: step() waits for them;
@@ -271,6 +287,22 @@ public:
     // How many chunks (dispatches) the apply stage and the averaging stage use.
     std::size_t vertex_chunk_count() const;
     std::size_t bin_chunk_count() const;
+    // The shape of each stage's dispatches, computed from their parameters (no GPU work):
+    // the invocations dispatched in all (whole workgroups) and the most mesh elements —
+    // bin entries (triangles) or vertices — that any one invocation loops over (0 for the
+    // lattice-only stages; the averaging's second level counts block sums as elements).
+    struct DispatchShape {
+        std::uint64_t invocations = 0;
+        std::uint64_t serial_max = 0;
+        std::uint32_t dispatches = 0;
+    };
+    struct DispatchShapes {
+        DispatchShape average, deform, relax, apply;
+    };
+    DispatchShapes dispatch_shapes() const;
+    // Device-memory allocations this deformer holds (sub-allocated: one per memory type
+    // its buffers use, plus the maps' point buffers and inverse tables once used).
+    std::size_t memory_allocation_count() const;
 
     struct SIMFFD_VULKAN_NO_EXPORT Impl;
 

@@ -28,6 +28,7 @@
 #include "resources.hpp"
 
 #include "apply_spv.h"
+#include "average_faces_spv.h"
 #include "average_spv.h"
 #include "drive_spv.h"
 #include "map_forward_spv.h"
@@ -59,6 +60,7 @@ static_assert(sizeof(glm::vec3) == kMapPointBytes, "query points are tightly pac
 // Timestamps: before averaging, after averaging, after drive+lattice, after relax+stats,
 // after apply.
 constexpr std::uint32_t kTimestampCount = 5;
+constexpr VkDeviceSize kStatsSlotBytes = 256;  // one stats() slot of stats_readback
 
 constexpr VkBufferUsageFlags kStorage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
                                         VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
@@ -209,9 +211,14 @@ struct VulkanDeformer::Impl {
     VkDeviceSize max_binding = 0;       // bytes of the largest binding simffd makes
     VkDeviceSize offset_alignment = 0;  // minStorageBufferOffsetAlignment
 
+    // The memory of every buffer below that lives as long as the deformer (declared first:
+    // destroyed after them).
+    detail::MemoryArena arena;
+
     // Kernels, created once.
-    std::unique_ptr<Kernel> average_kernel, drive_kernel, lattice_kernel, relax_kernel,
-        stats_kernel, apply_kernel, normals_kernel, forward_kernel, inverse_kernel;
+    std::unique_ptr<Kernel> average_kernel, average_faces_kernel, drive_kernel, lattice_kernel,
+        relax_kernel, relax_all_kernel, stats_kernel, apply_kernel, normals_kernel, forward_kernel,
+        inverse_kernel;
     std::unique_ptr<Kernel> spring_kernel;  // sheet method springs only
     std::array<VkDescriptorSet, 2> spring_sets{};  // deformed→r0, r0→deformed
     bool springs() const {
@@ -219,17 +226,27 @@ struct VulkanDeformer::Impl {
     }
 
     // Built once: parameters, mesh and binding tables.
-    Buffer params, face_offsets, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
+    Buffer params, block_starts, block_offsets, block_vertex_offsets, block_vertices,
+        block_vertex_weights, block_areas, block_faces, face_refs, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
         spring_neighbours, spring_rest_lengths, pinned, edges, edge_rest_lengths, rest_vertices;
     // Smooth normals (NormalMode::smooth): the vertex → corner table, and the world positions
     // apply.comp writes for normals.comp to gather (16-byte placeholders in tet mode).
     bool smooth_normals = false;
     Buffer corner_offsets, corners, world_positions;
     // Per-step stage outputs; relaxed[(K−1)%2] holds the relaxed lattice.
-    Buffer face_values, drive, state, lattice_deformed, relaxed[2];
+    Buffer block_sums, face_values, drive, state, lattice_deformed, relaxed[2];
     Buffer field_staging, fields;  // host fields: staging → device, both arrays in one buffer
     VkDeviceSize pyrolysis_offset = 0;  // of the pyrolysis array within field_staging/fields
-    Buffer stats;                       // host-visible: read by stats()
+    Buffer stats;                       // written by stats.comp
+    // stats() reads only completed steps: each record() copies `stats` into the next of two
+    // host-visible slots and then sets that slot's event; stats() takes the newest slot
+    // whose event is set (and still set after the read), else the last values it returned.
+    Buffer stats_readback;
+    std::array<detail::Event, 2> stats_events;
+    std::array<std::uint64_t, 2> stats_slot_record{};  // which record() filled each slot
+    std::uint64_t records = 0;                          // record() calls so far
+    mutable StepStats last_stats;
+    mutable std::uint64_t last_stats_record = 0;
     Buffer internal_output;
     detail::QueryPool timestamps;
 
@@ -247,9 +264,11 @@ struct VulkanDeformer::Impl {
     DescriptorPool apply_pool;    // rebuilt with the output target
     VkDescriptorSet drive_set = VK_NULL_HANDLE, lattice_set = VK_NULL_HANDLE,
                     stats_set = VK_NULL_HANDLE;
-    std::array<VkDescriptorSet, 3> relax_sets{};  // deformed→r0, r0→r1, r1→r0
-    std::vector<VkDescriptorSet> average_sets;
+    std::array<VkDescriptorSet, 3> relax_sets{};  // deformed→r0, r0→r1, r1→r0 (spare: r1)
+    std::uint32_t relax_all_size = 0;             // workgroup size of relax_all_kernel
+    std::vector<VkDescriptorSet> average_sets;  // one per bin chunk, then the faces' set
     std::vector<gpu::AveragePush> average_pushes;
+    gpu::AverageFacesPush average_faces_push{};
     std::vector<VkDescriptorSet> apply_sets;
     std::vector<gpu::ApplyPush> apply_pushes;
     std::vector<VkDescriptorSet> normals_sets;  // empty unless smooth normals are written
@@ -288,7 +307,7 @@ struct VulkanDeformer::Impl {
     }
     void check_binding_size(VkDeviceSize bytes, const char* what) const;
 
-    void create_kernels(std::uint32_t workgroup_size);
+    void create_kernels(std::uint32_t workgroup_size, VkPipelineCache pipeline_cache);
     void upload_all(std::span<const Upload> uploads);
     void build_static_sets();
     void build_average_sets();
@@ -374,17 +393,19 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
         throw Error("VulkanDeformer: max_binding_bytes " + std::to_string(max_binding) +
                     " is below the smallest chunk (" + std::to_string(granule_bytes) + " bytes)");
     bin_chunks = split(entries, align_down(max_binding / kBinEntryBytes, kChunkGranule));
+    static_assert(gpu::SIMFFD_AVERAGE_LANES == kAverageLanes &&
+                  gpu::SIMFFD_AVERAGE_BLOCK == kAverageBlock, "one reduction order for both");
+    static_assert(kChunkGranule % gpu::SIMFFD_AVERAGE_BLOCK == 0,
+                  "bin chunks hold whole averaging blocks");
+    check_binding_size(binding.faces.block_count() * sizeof(glm::vec4), "the averaging block sums");
 
-    create_kernels(options.workgroup_size);
+    create_kernels(options.workgroup_size, options.pipeline_cache);
 
     // The tables, in the layouts the kernels read (vec4 for vec3: std430 pads vec3 to 16).
     const gpu::GpuParams host_params = make_params(binding, settings);
     std::vector<glm::uvec4> host_entries(entries);
-    for (std::size_t e = 0; e < entries; ++e) {
-        const std::uint32_t t = binding.faces.triangles[e];
-        host_entries[e] = {t, rest.indices[3 * t], rest.indices[3 * t + 1],
-                           rest.indices[3 * t + 2]};
-    }
+    for (std::size_t e = 0; e < entries; ++e)
+        host_entries[e] = glm::uvec4(binding.faces.triangles[e], binding.faces.corners[e]);
     std::vector<glm::vec4> host_rest_lattice(lattice_vertices);
     for (std::size_t v = 0; v < lattice_vertices; ++v)
         host_rest_lattice[v] = v4(binding.rest_lattice[v]);
@@ -399,46 +420,70 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     const Springs& sp = binding.springs;
     auto bytes = [](const auto& vec) { return VkDeviceSize(vec.size() * sizeof(vec[0])); };
 
-    const Context& c = *ctx;
-    params = Buffer(c, sizeof host_params,
-                    VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
-                    MemoryUse::device);
-    face_offsets = Buffer(c, bytes(binding.faces.offsets), kStorage, MemoryUse::device);
-    bin_entries = Buffer(c, bytes(host_entries), kStorage, MemoryUse::device);
-    bin_areas = Buffer(c, bytes(binding.faces.areas), kStorage, MemoryUse::device);
-    rest_lattice = Buffer(c, bytes(host_rest_lattice), kStorage, MemoryUse::device);
-    pivots = Buffer(c, bytes(host_pivots), kStorage, MemoryUse::device);
-    spring_offsets = Buffer(c, bytes(sp.offsets), kStorage, MemoryUse::device);
-    spring_neighbours = Buffer(c, bytes(sp.neighbours), kStorage, MemoryUse::device);
-    spring_rest_lengths = Buffer(c, bytes(sp.rest_lengths), kStorage, MemoryUse::device);
-    pinned = Buffer(c, bytes(host_pinned), kStorage, MemoryUse::device);
-    edges = Buffer(c, bytes(sp.edges), kStorage, MemoryUse::device);
-    edge_rest_lengths = Buffer(c, bytes(sp.edge_rest_lengths), kStorage, MemoryUse::device);
-    rest_vertices = Buffer(c, bytes(host_rest_vertices), kStorage, MemoryUse::device);
+    // Every buffer that lives as long as the deformer, in one allocation per memory type.
+    arena = detail::MemoryArena(*ctx);
+    arena.create(params, sizeof host_params,
+                 VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                 MemoryUse::device);
+    arena.create(block_starts, bytes(binding.faces.block_starts), kStorage, MemoryUse::device);
+    arena.create(block_offsets, bytes(binding.faces.block_offsets), kStorage, MemoryUse::device);
+    arena.create(block_vertex_offsets, bytes(binding.faces.block_vertex_offsets), kStorage,
+                 MemoryUse::device);
+    arena.create(block_vertices, bytes(binding.faces.block_vertices), kStorage, MemoryUse::device);
+    arena.create(block_vertex_weights, bytes(binding.faces.block_vertex_weights), kStorage,
+                 MemoryUse::device);
+    arena.create(block_areas, bytes(binding.faces.block_areas), kStorage, MemoryUse::device);
+    arena.create(block_faces, bytes(binding.faces.block_faces), kStorage, MemoryUse::device);
+    arena.create(face_refs, bytes(binding.faces.face_refs), kStorage, MemoryUse::device);
+    arena.create(bin_entries, bytes(host_entries), kStorage, MemoryUse::device);
+    arena.create(bin_areas, bytes(binding.faces.areas), kStorage, MemoryUse::device);
+    arena.create(rest_lattice, bytes(host_rest_lattice), kStorage, MemoryUse::device);
+    arena.create(pivots, bytes(host_pivots), kStorage, MemoryUse::device);
+    arena.create(spring_offsets, bytes(sp.offsets), kStorage, MemoryUse::device);
+    arena.create(spring_neighbours, bytes(sp.neighbours), kStorage, MemoryUse::device);
+    arena.create(spring_rest_lengths, bytes(sp.rest_lengths), kStorage, MemoryUse::device);
+    arena.create(pinned, bytes(host_pinned), kStorage, MemoryUse::device);
+    arena.create(edges, bytes(sp.edges), kStorage, MemoryUse::device);
+    arena.create(edge_rest_lengths, bytes(sp.edge_rest_lengths), kStorage, MemoryUse::device);
+    arena.create(rest_vertices, bytes(host_rest_vertices), kStorage, MemoryUse::device);
 
-    face_values = Buffer(c, faces * sizeof(glm::vec4), kStorage, MemoryUse::device);
-    drive = Buffer(c, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
-    state = Buffer(c, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
-    lattice_deformed = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
-    relaxed[0] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
-    relaxed[1] = Buffer(c, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    arena.create(block_sums, binding.faces.block_count() * sizeof(glm::vec4), kStorage,
+                 MemoryUse::device);
+    arena.create(face_values, faces * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    arena.create(drive, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
+    arena.create(state, cells * sizeof(glm::vec2), kStorage, MemoryUse::device);
+    arena.create(lattice_deformed, lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    arena.create(relaxed[0], lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
+    arena.create(relaxed[1], lattice_vertices * sizeof(glm::vec4), kStorage, MemoryUse::device);
     pyrolysis_offset = align_up(largest_field * sizeof(float), kChunkGranule);
-    field_staging =
-        Buffer(c, 2 * pyrolysis_offset, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
-    fields = Buffer(c, 2 * pyrolysis_offset, kStorage, MemoryUse::device);
-    stats =
-        Buffer(c, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::readback);
-    internal_output = Buffer(c, vertex_count * 24, kStorage, MemoryUse::device);
+    arena.create(field_staging, 2 * pyrolysis_offset, VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                 MemoryUse::upload);
+    arena.create(fields, 2 * pyrolysis_offset, kStorage, MemoryUse::device);
+    arena.create(stats, gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t), kStorage, MemoryUse::device);
+    arena.create(stats_readback, 2 * kStatsSlotBytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                 MemoryUse::readback);
+    arena.create(internal_output, vertex_count * 24, kStorage, MemoryUse::device);
     const VertexCorners& vc = binding.corners;
-    corner_offsets = Buffer(c, smooth_normals ? bytes(vc.offsets) : 16, kStorage, MemoryUse::device);
-    corners = Buffer(c, smooth_normals ? std::max<VkDeviceSize>(bytes(vc.corners), 16) : 16, kStorage,
-                     MemoryUse::device);
-    world_positions =
-        Buffer(c, smooth_normals ? vertex_count * 3 * sizeof(float) : 16, kStorage, MemoryUse::device);
+    arena.create(corner_offsets, smooth_normals ? bytes(vc.offsets) : 16, kStorage, MemoryUse::device);
+    arena.create(corners, smooth_normals ? std::max<VkDeviceSize>(bytes(vc.corners), 16) : 16, kStorage,
+                 MemoryUse::device);
+    arena.create(world_positions, smooth_normals ? vertex_count * 3 * sizeof(float) : 16, kStorage,
+                 MemoryUse::device);
+
+    arena.commit();
 
     const Upload uploads[] = {
         {&params, &host_params, sizeof host_params},
-        {&face_offsets, binding.faces.offsets.data(), bytes(binding.faces.offsets)},
+        {&block_starts, binding.faces.block_starts.data(), bytes(binding.faces.block_starts)},
+        {&block_offsets, binding.faces.block_offsets.data(), bytes(binding.faces.block_offsets)},
+        {&block_vertex_offsets, binding.faces.block_vertex_offsets.data(),
+         bytes(binding.faces.block_vertex_offsets)},
+        {&block_vertices, binding.faces.block_vertices.data(), bytes(binding.faces.block_vertices)},
+        {&block_vertex_weights, binding.faces.block_vertex_weights.data(),
+         bytes(binding.faces.block_vertex_weights)},
+        {&block_areas, binding.faces.block_areas.data(), bytes(binding.faces.block_areas)},
+        {&block_faces, binding.faces.block_faces.data(), bytes(binding.faces.block_faces)},
+        {&face_refs, binding.faces.face_refs.data(), bytes(binding.faces.face_refs)},
         {&bin_entries, host_entries.data(), bytes(host_entries)},
         {&bin_areas, binding.faces.areas.data(), bytes(binding.faces.areas)},
         {&rest_lattice, host_rest_lattice.data(), bytes(host_rest_lattice)},
@@ -463,32 +508,52 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
         detail::check(vkCreateQueryPool(device, &info, nullptr, &pool), "vkCreateQueryPool");
         timestamps = detail::QueryPool(device, pool);
     }
+    for (detail::Event& e : stats_events) {
+        VkEventCreateInfo info{VK_STRUCTURE_TYPE_EVENT_CREATE_INFO};
+        VkEvent event = VK_NULL_HANDLE;
+        detail::check(vkCreateEvent(device, &info, nullptr, &event), "vkCreateEvent");
+        e = detail::Event(device, event);
+    }
     build_static_sets();
     build_average_sets();
     build_apply_sets(VertexBufferTarget{});
 }
 
 VulkanDeformer::Impl::~Impl() {
-    // Nothing of ours may still be in flight, in simffd's submissions or the caller's (whose
-    // queue we do not know), when the members are destroyed.
-    vkDeviceWaitIdle(device);
+    // No vkDeviceWaitIdle: the device may be the caller's, busy with its own work. simffd's
+    // own submissions have all completed (Context::submit_and_wait waits on simffd's fence
+    // before it returns); command buffers the caller recorded with record() must have
+    // completed before the deformer is destroyed, as for any Vulkan object they use.
 }
 
-void VulkanDeformer::Impl::create_kernels(std::uint32_t wg) {
+void VulkanDeformer::Impl::create_kernels(std::uint32_t wg, VkPipelineCache pipeline_cache) {
     using namespace gpu;
     auto make = [&](std::span<const std::uint32_t> spirv, std::uint32_t storage, std::uint32_t push,
-                    const char* name) {
-        return std::make_unique<Kernel>(*ctx, spirv, storage, push, wg, name);
+                    const char* name, std::uint32_t size = 0) {
+        return std::make_unique<Kernel>(*ctx, spirv, storage, push, size ? size : wg, name,
+                                        pipeline_cache);
     };
-    average_kernel =
-        make(simffd_spv_average, SIMFFD_AVERAGE_FACE_VALUES, sizeof(AveragePush), "average");
+    // The averaging kernels' workgroup is the reduction's lane count, whatever `wg`.
+    average_kernel = make(simffd_spv_average, SIMFFD_AVERAGE_BLOCK_FACES, sizeof(AveragePush),
+                          "average", SIMFFD_AVERAGE_LANES);
+    average_faces_kernel =
+        make(simffd_spv_average_faces, SIMFFD_AVERAGE_FACES_FACE_REFS,
+             sizeof(AverageFacesPush), "average_faces", SIMFFD_AVERAGE_LANES);
     drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
     lattice_kernel = binding.model == Model::match
                          ? make(simffd_spv_match_lattice, SIMFFD_LATTICE_DEFORMED,
                                 sizeof(LatticePush), "match_lattice")
                          : make(simffd_spv_sheet_lattice, SIMFFD_LATTICE_DEFORMED,
                                 sizeof(LatticePush), "sheet_lattice");
-    relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_OUT, sizeof(RelaxPush), "relax");
+    relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_SPARE, sizeof(RelaxPush), "relax");
+    // A lattice with at most one vertex per invocation of the largest workgroup relaxes all
+    // K iterations in one dispatch of one workgroup (DESIGN §6).
+    const VkPhysicalDeviceLimits& limits = ctx->properties().limits;
+    relax_all_size = std::min({limits.maxComputeWorkGroupInvocations,
+                               limits.maxComputeWorkGroupSize[0], 1024u});
+    if (binding.lattice.vertex_count() <= relax_all_size)
+        relax_all_kernel = make(simffd_spv_relax, SIMFFD_RELAX_SPARE, sizeof(RelaxPush),
+                                "relax (all iterations)", relax_all_size);
     if (springs())
         spring_kernel =
             make(simffd_spv_spring_model, SIMFFD_SPRING_OUT, sizeof(RelaxPush), "spring_model");
@@ -524,7 +589,7 @@ void VulkanDeformer::Impl::upload_all(std::span<const Upload> uploads) {
 
 void VulkanDeformer::Impl::build_static_sets() {
     using namespace gpu;
-    static_pool = create_pool(device, 8, 6);
+    static_pool = create_pool(device, 8, 7);
     const BufferRange p = whole(params);
 
     drive_set = allocate_set(device, static_pool, *drive_kernel);
@@ -542,7 +607,8 @@ void VulkanDeformer::Impl::build_static_sets() {
         relax_sets[s] = allocate_set(device, static_pool, *relax_kernel);
         const BufferRange relax_bindings[] = {
             whole(spring_offsets), whole(spring_neighbours), whole(spring_rest_lengths),
-            whole(pinned),         whole(*ins[s]),           whole(*outs[s])};
+            whole(pinned),         whole(*ins[s]),           whole(*outs[s]),
+            whole(relaxed[1])};
         detail::write_set(device, relax_sets[s], p, relax_bindings);
     }
 
@@ -590,35 +656,57 @@ void VulkanDeformer::Impl::build_average_sets() {
                                                   : bind_field(device_fields.pyrolysis_rate,
                                                                device_fields.pyrolysis_rate_offset);
 
-    DescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()), 6);
+    // Bound whole, like the field arrays (a little more than one entry per vertex).
+    check_binding_size(binding.faces.block_vertices.size() * sizeof(float),
+                       "the averaging's per-vertex table (4 bytes a block vertex)");
+    DescriptorPool pool = create_pool(device, std::uint32_t(bin_chunks.size()) + 1, 12);
     std::vector<VkDescriptorSet> sets;
     std::vector<gpu::AveragePush> pushes;
     {
+        const std::vector<std::uint32_t>& starts = binding.faces.block_starts;
+        const std::size_t blocks = binding.faces.block_count();
         for (std::size_t c = 0; c < bin_chunks.size(); ++c) {
             const Chunk& chunk = bin_chunks[c];
             VkDescriptorSet set = allocate_set(device, pool, *average_kernel);
             const VkDeviceSize n =
                 std::max<VkDeviceSize>(chunk.count, 1);  // empty tables bind one element
             const BufferRange bindings[] = {
-                whole(face_offsets),
+                whole(block_starts),
                 {bin_entries.handle(), chunk.first * kBinEntryBytes, n * kBinEntryBytes},
                 {bin_areas.handle(), chunk.first * sizeof(float), n * sizeof(float)},
                 temperature.range,
                 pyrolysis.range,
-                whole(face_values)};
+                whole(block_sums),
+                whole(block_vertex_offsets),
+                whole(block_vertices),
+                whole(block_vertex_weights),
+                whole(block_areas),
+                whole(face_refs),
+                whole(block_faces)};
             detail::write_set(device, set, whole(params), bindings);
+            // The chunk's blocks: those starting within its entries.
+            const auto first_block_at = [&](std::uint32_t entry) {
+                return std::uint32_t(std::lower_bound(starts.begin(), starts.begin() + blocks, entry) -
+                                     starts.begin());
+            };
             gpu::AveragePush push{};
-            push.face_count = std::uint32_t(binding.faces.face_count());
+            push.block_begin = first_block_at(chunk.first);
+            push.block_count = first_block_at(chunk.first + chunk.count) - push.block_begin;
             push.entry_begin = chunk.first;
-            push.entry_end = chunk.first + chunk.count;
             push.per_triangle = per_triangle ? 1u : 0u;
             push.temperature_base = temperature.base;
             push.pyrolysis_base = pyrolysis.base;
-            push.first_chunk = c == 0 ? 1u : 0u;
-            push.last_chunk = c + 1 == bin_chunks.size() ? 1u : 0u;
             sets.push_back(set);
             pushes.push_back(push);
         }
+        VkDescriptorSet set = allocate_set(device, pool, *average_faces_kernel);
+        const BufferRange bindings[] = {whole(block_offsets), whole(block_sums),
+                                        whole(face_values),   temperature.range,
+                                        pyrolysis.range,      whole(face_refs)};
+        detail::write_set(device, set, whole(params), bindings);
+        sets.push_back(set);
+        average_faces_push = {std::uint32_t(binding.faces.face_count()), per_triangle ? 1u : 0u,
+                              temperature.base, pyrolysis.base};
     }
     average_pool = std::move(pool);
     average_sets = std::move(sets);
@@ -735,11 +823,13 @@ void VulkanDeformer::Impl::build_apply_sets(const VertexBufferTarget& requested)
 }
 
 void VulkanDeformer::Impl::record_average(VkCommandBuffer cmd) const {
-    for (std::size_t c = 0; c < average_sets.size(); ++c) {
-        if (c > 0) detail::barrier_compute_to_compute(cmd);  // the running sums carry over
+    // Level 1: the chunks write disjoint block sums, so they need no barrier between them.
+    for (std::size_t c = 0; c < average_pushes.size(); ++c)
         average_kernel->dispatch(cmd, average_sets[c], &average_pushes[c],
-                                 average_pushes[c].face_count);
-    }
+                                 average_pushes[c].block_count * gpu::SIMFFD_AVERAGE_LANES);
+    detail::barrier_compute_to_compute(cmd);
+    average_faces_kernel->dispatch(cmd, average_sets.back(), &average_faces_push,
+                                   average_faces_push.face_count * gpu::SIMFFD_AVERAGE_LANES);
 }
 
 void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
@@ -872,6 +962,9 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
             "VulkanDeformer::record: no fields yet (call upload_fields or set_device_fields)");
     Impl& m = *impl_;
     ++m.lattice_epoch;  // the inverse map's tables are stale from here on
+    // This record's stats slot holds nothing until its command buffer has run (and its own
+    // reset, copy and set below have executed).
+    detail::check(vkResetEvent(m.device, m.stats_events[m.records % 2].get()), "vkResetEvent");
     const Lattice& l = m.binding.lattice;
     const std::uint32_t lattice_vertices = std::uint32_t(l.vertex_count());
     const std::uint32_t cells = std::uint32_t(l.cell_count());
@@ -913,8 +1006,12 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     detail::barrier_compute_to_compute(cmd);
     timestamp(2);
 
-    const gpu::RelaxPush relax_push{lattice_vertices};
-    for (int it = 0; it < m.settings.relax.iterations; ++it) {
+    const gpu::RelaxPush relax_push{lattice_vertices, 0};
+    if (m.relax_all_kernel) {
+        const gpu::RelaxPush all{lattice_vertices, std::uint32_t(m.settings.relax.iterations)};
+        m.relax_all_kernel->dispatch(cmd, m.relax_sets[0], &all, m.relax_all_size);
+    }
+    for (int it = 0; !m.relax_all_kernel && it < m.settings.relax.iterations; ++it) {
         if (it > 0) detail::barrier_compute_to_compute(cmd);
         const VkDescriptorSet set = m.relax_sets[it == 0 ? 0 : (it % 2 == 1 ? 1 : 2)];
         m.relax_kernel->dispatch(cmd, set, &relax_push, lattice_vertices);
@@ -928,6 +1025,23 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     m.record_apply(cmd);
     timestamp(4);
     detail::barrier_compute_to_transfer_and_host(cmd);
+    // The stats into this record's slot, then its event: stats() reads only a set slot (a
+    // read that overlaps the reset below sees it on its second look and is dropped).
+    const std::size_t slot = m.records % 2;
+    vkCmdResetEvent(cmd, m.stats_events[slot].get(), VK_PIPELINE_STAGE_TRANSFER_BIT);
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT,
+                         0, 0, nullptr, 0, nullptr, 0, nullptr);
+    const VkBufferCopy stats_region{0, slot * kStatsSlotBytes,
+                                    gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t)};
+    vkCmdCopyBuffer(cmd, m.stats.handle(), m.stats_readback.handle(), 1, &stats_region);
+    VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1,
+                         &to_host, 0, nullptr, 0, nullptr);
+    vkCmdSetEvent(cmd, m.stats_events[slot].get(), VK_PIPELINE_STAGE_TRANSFER_BIT);
+    m.stats_slot_record[slot] = ++m.records;
     m.timings_pending = m.timestamps.get() != VK_NULL_HANDLE;
 }
 
@@ -955,11 +1069,8 @@ void VulkanDeformer::reset() {
         m.record_apply(cmd);
         detail::barrier_compute_to_transfer_and_host(cmd);
     });
-    const float one = 1.0f;
-    auto* words = static_cast<std::uint32_t*>(m.stats.mapped());
-    std::memcpy(&words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], &one, sizeof one);
-    std::memcpy(&words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], &one, sizeof one);
-    words[gpu::SIMFFD_STAT_INVERTED_TETS] = 0;
+    m.last_stats = StepStats{};  // the rest shape; earlier steps' slots are stale
+    m.last_stats_record = m.records;
     m.last_timings = {};
     m.timings_pending = false;
 }
@@ -1205,12 +1316,27 @@ void VulkanDeformer::map_world_to_rest(std::span<const glm::vec3> world,
 }
 
 StepStats VulkanDeformer::stats() const {
-    const auto* words = static_cast<const std::uint32_t*>(impl_->stats.mapped());
-    StepStats s;
-    std::memcpy(&s.max_stretch_before, &words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], sizeof(float));
-    std::memcpy(&s.max_stretch_after, &words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], sizeof(float));
-    s.inverted_tets = words[gpu::SIMFFD_STAT_INVERTED_TETS];
-    return s;
+    const Impl& m = *impl_;
+    // The newest slot first; a slot counts once its event is set, and its values only if
+    // the event is still set after they were copied (a later record() did not reuse it).
+    const std::size_t newest = (m.records + 1) % 2;
+    for (std::size_t slot : {newest, 1 - newest}) {
+        const std::uint64_t record = m.stats_slot_record[slot];
+        if (record <= m.last_stats_record) continue;
+        if (vkGetEventStatus(m.device, m.stats_events[slot].get()) != VK_EVENT_SET) continue;
+        std::uint32_t words[gpu::SIMFFD_STAT_COUNT];
+        std::memcpy(words, static_cast<const char*>(m.stats_readback.mapped()) + slot * kStatsSlotBytes,
+                    sizeof words);
+        if (vkGetEventStatus(m.device, m.stats_events[slot].get()) != VK_EVENT_SET) continue;
+        StepStats s;
+        std::memcpy(&s.max_stretch_before, &words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], sizeof(float));
+        std::memcpy(&s.max_stretch_after, &words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], sizeof(float));
+        s.inverted_tets = words[gpu::SIMFFD_STAT_INVERTED_TETS];
+        m.last_stats = s;
+        m.last_stats_record = record;
+        break;
+    }
+    return m.last_stats;
 }
 
 const Binding& VulkanDeformer::binding() const {
@@ -1225,6 +1351,59 @@ std::size_t VulkanDeformer::vertex_chunk_count() const {
 }
 std::size_t VulkanDeformer::bin_chunk_count() const {
     return impl_->bin_chunks.size();
+}
+
+VulkanDeformer::DispatchShapes VulkanDeformer::dispatch_shapes() const {
+    const Impl& m = *impl_;
+    const FaceBins& bins = m.binding.faces;
+    const std::uint32_t lanes = gpu::SIMFFD_AVERAGE_LANES;
+    DispatchShapes d;
+    // Averaging: a workgroup per block (a lane loops over <= BLOCK / LANES entries), then a
+    // workgroup per face (a lane loops over ceil(blocks of the face / LANES) block sums).
+    std::uint32_t longest_block = 0;
+    for (std::size_t b = 0; b < bins.block_count(); ++b)
+        longest_block = std::max(longest_block, bins.block_starts[b + 1] - bins.block_starts[b]);
+    for (const gpu::AveragePush& p : m.average_pushes) {
+        d.average.invocations += m.average_kernel->dispatched_invocations(p.block_count * lanes);
+        d.average.dispatches += p.block_count > 0;
+    }
+    const std::uint32_t faces = std::uint32_t(bins.face_count());
+    d.average.invocations += m.average_faces_kernel->dispatched_invocations(faces * lanes);
+    d.average.dispatches += faces > 0;
+    // A block with no-data values runs both its passes: vertices, then triangles.
+    d.average.serial_max = std::max((bins.max_block_vertices() + lanes - 1) / lanes +
+                                        (longest_block + lanes - 1) / lanes,
+                                    (bins.max_face_blocks() + lanes - 1) / lanes);
+    // Drive (per cell) and lattice (per lattice vertex): no mesh data.
+    const std::uint32_t cells = std::uint32_t(m.binding.lattice.cell_count());
+    const std::uint32_t lattice_vertices = std::uint32_t(m.binding.lattice.vertex_count());
+    d.deform.invocations = m.drive_kernel->dispatched_invocations(cells) +
+                           m.lattice_kernel->dispatched_invocations(lattice_vertices);
+    d.deform.dispatches = 2;
+    // Relaxation (per lattice vertex, K iterations), then the stats: no mesh data.
+    const std::uint32_t edges = std::uint32_t(m.binding.springs.edges.size());
+    const std::uint32_t K = std::uint32_t(m.settings.relax.iterations);
+    d.relax.invocations =
+        (m.relax_all_kernel ? m.relax_all_kernel->dispatched_invocations(m.relax_all_size)
+                            : K * m.relax_kernel->dispatched_invocations(lattice_vertices)) +
+        m.stats_kernel->dispatched_invocations(std::max(edges, cells * std::uint32_t(kTetsPerCell)));
+    d.relax.dispatches = (m.relax_all_kernel ? 1 : K) + 1;
+    // Apply: one invocation per vertex.
+    for (const gpu::ApplyPush& p : m.apply_pushes) {
+        d.apply.invocations += m.apply_kernel->dispatched_invocations(p.vertex_count);
+        d.apply.dispatches += p.vertex_count > 0;
+    }
+    d.apply.serial_max = m.vertex_count > 0 ? 1 : 0;
+    return d;
+}
+
+std::size_t VulkanDeformer::memory_allocation_count() const {
+    const Impl& m = *impl_;
+    std::size_t n = m.arena.allocation_count();
+    for (const Buffer* b : {&m.map_points, &m.map_results, &m.lattice_readback, &m.inverse_tables,
+                            &m.inverse_staging})
+        n += b->handle() != VK_NULL_HANDLE;
+    return n;
 }
 
 }  // namespace simffd::vk
