@@ -149,6 +149,11 @@ int run_cli(int argc, char** argv) {
             scene = builtin_scene(m);
             scene.name = std::filesystem::path(mesh_file).stem().string();
             scene.mesh.file = mesh_file;
+            // A user's mesh is rarely a thin stick: a proxy face's average mixes burning and
+            // cold surface, so the paper's thresholds (both faces burning) would never engage.
+            // No thresholds: a cell bends toward its hotter face by the difference alone.
+            scene.deformer.match.temperature_threshold = 0.0f;
+            scene.deformer.match.pyrolysis_threshold = 0.0f;
         } else if (target == "match" || target == "sheet") {
             scene = builtin_scene(target);
         } else if (!target.empty()) {

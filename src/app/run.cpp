@@ -12,6 +12,7 @@
 #include <span>
 
 #include <simffd/error.hpp>
+#include <simffd/tets.hpp>
 #include <simffd/version.hpp>
 #include <simffd/vulkan.hpp>
 
@@ -169,6 +170,11 @@ private:
     std::vector<glm::vec3> world_, world_rest_, world_normals_, rest_normals_, base_;
     Bounds bounds_;
     std::unique_ptr<burn::BurnSim> sim_;
+    // The normals stage on the GPU's own inputs (its positions, or its lattice for cof(F)
+    // normals): a normal is a difference of positions across an edge, so end to end it
+    // would magnify the positions' rounding by size/edge (1e4 on CAD meshes with slivers).
+    double normals_stage_error();
+    std::vector<glm::vec3> verify_positions_, verify_normals_;
     // How burnt away each vertex is, 0 intact … 1 gone: holes in the renderer and the
     // exported meshes: BurnSim::burnt_away(), copied every frame.
     std::vector<float> burnt_;
@@ -365,7 +371,8 @@ void SceneRun::step_frame() {
         if (gpu_ && cpu_) {
             t = Clock::now();
             cpu_->step(fields, h);
-            const StageErrors e = compare_stages(gpu_stages_, cpu_->stages());
+            StageErrors e = compare_stages(gpu_stages_, cpu_->stages());
+            e.normals = normals_stage_error();
             worst.face_values = std::max(worst.face_values, e.face_values);
             worst.drive = std::max(worst.drive, e.drive);
             worst.state = std::max(worst.state, e.state);
@@ -513,6 +520,23 @@ RunResult run_scene(const Scene& scene, const RunHooks& hooks) {
         if (hooks.progress) hooks.progress(f + 1, scene.run.frames);
     }
     return r.finish();
+}
+
+double SceneRun::normals_stage_error() {
+    const MeshView rest = cpu_->rest_mesh();
+    verify_normals_.resize(nv_);
+    if (settings_.normals == NormalMode::smooth) {
+        smooth_normals(cpu_->binding().corners, gpu_stages_.positions, rest, settings_.object_to_world,
+                       verify_normals_, settings_.threads);
+    } else {
+        verify_positions_.resize(nv_);
+        VertexOutput out;
+        out.positions = &verify_positions_[0].x;
+        out.normals = &verify_normals_[0].x;
+        apply_deformation(cpu_->binding().lattice, gpu_stages_.lattice_relaxed, rest, out,
+                          settings_.object_to_world, settings_.threads);
+    }
+    return rel_error(gpu_stages_.normals, verify_normals_);
 }
 
 }  // namespace simffd::app

@@ -58,7 +58,7 @@ static_assert(kAverageBlock % kAverageLanes == 0 && kAverageBlock <= 1024);
 //
 // Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
 // not overlap any other access.
-struct FaceBins {
+struct SIMFFD_API FaceBins {
     std::vector<std::uint32_t> offsets;
     std::vector<std::uint32_t> triangles;
     std::vector<float> areas;
@@ -85,7 +85,7 @@ struct FaceBins {
 
 // Cuts the entries of `bins` into blocks and builds their per-vertex tables (from offsets,
 // corners and areas); bin_triangles calls it.
-void build_average_blocks(FaceBins& bins);
+SIMFFD_API void build_average_blocks(FaceBins& bins);
 
 // Assign every triangle once to a proxy face (cylindrical map for the match, orthogonal for
 // the sheet; end caps and rims left out), DESIGN §3. The mesh must be valid.

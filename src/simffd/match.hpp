@@ -28,7 +28,7 @@ struct MatchParams {
     float max_angle = 0.0f;               // rad per cell and axis; 0 = no clamp
     // The largest fibre strain one cell's bend may cause across the lattice's cross-section
     // (simffd_limit_bend): thick objects bend less per cell instead of tearing. 0 = no limit.
-    float max_bend_strain = 0.2f;
+    float max_bend_strain = 0.15f;
     bool instantaneous = false;           // θ = D instead of θ += D·dt (tests, art)
     Anchor anchor = Anchor::start;
 };

@@ -68,17 +68,17 @@ SIMFFD_API void sheet_drive(const Lattice& lattice, std::span<const glm::vec4> f
 // lattice (never incremental). `fold` holds A_i in .x per cell. Literal mode with an
 // axis-aligned policy: term = A_i·|a|·w(b̃)·(λ·n − μ·b̃·v_i) (DESIGN §5); hinge mode or the
 // angle policy: simffd_sheet_fold_term (shaders/simffd_shared.glsl).
-void sheet_lattice(const Lattice& lattice, std::span<const glm::vec2> fold,
+SIMFFD_API void sheet_lattice(const Lattice& lattice, std::span<const glm::vec2> fold,
                    const SheetParams& params, std::vector<glm::vec3>& deformed, int threads = 0);
 
 // Per lattice vertex: the in-plane fibre contraction s of the spring model from the folds.
-void sheet_contraction(const Lattice& lattice, std::span<const glm::vec2> fold,
+SIMFFD_API void sheet_contraction(const Lattice& lattice, std::span<const glm::vec2> fold,
                        const SheetParams& params, std::vector<float>& contraction);
 
 // Method springs: `positions` (the previous step's lattice; the rest lattice after reset)
 // takes params.spring_iterations Jacobi sweeps toward the contracted rest lengths over the
 // springs' adjacency (two buffers, gathered per vertex, deterministic).
-void sheet_springs(const Lattice& lattice, const Springs& springs, std::span<const glm::vec2> fold,
+SIMFFD_API void sheet_springs(const Lattice& lattice, const Springs& springs, std::span<const glm::vec2> fold,
                    const SheetParams& params, std::vector<glm::vec3>& positions, int threads = 0);
 
 }  // namespace simffd

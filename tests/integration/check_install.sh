@@ -43,7 +43,10 @@ fi
 
 for lib in "$libdir"/libsimffd_*.so; do
     [ -e "$lib" ] || continue
-    leaked="$(nm -DC --defined-only "$lib" | grep -E 'simffd::(vk::)?detail::|::Impl::' || true)"
+    # Vague-linkage symbols (V/W/u) of std:: templates instantiated on internal types (a
+    # std::thread's state for the thread pool) are the standard library's, not simffd's API.
+    leaked="$(nm -DC --defined-only "$lib" | grep -vE ' [VWu] (typeinfo|typeinfo name|vtable) for std::' \
+              | grep -E 'simffd::(vk::)?detail::|::Impl::' || true)"
     test -z "$leaked" || fail "$(basename "$lib") exports internals:"$'\n'"$leaked"
 done
 
