@@ -47,6 +47,12 @@ void write_file_atomic(const std::string& path, const std::string& text) {
 }
 
 std::vector<std::uint8_t> encode_png(const Image& image) {
+    // stb_image_write sizes its filter buffers with int arithmetic ((4·w + 1)·h bytes and
+    // more): refuse well before that overflows rather than write a corrupt file.
+    if (image.width <= 0 || image.height <= 0 ||
+        (4 * std::uint64_t(image.width) + 1) * std::uint64_t(image.height) > kMaxPngBytes)
+        throw Error("PNG of " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                    " pixels is beyond the " + std::to_string(kMaxPngBytes >> 20) + " MiB the encoder handles");
     std::vector<std::uint8_t> out;
     auto sink = [](void* context, void* data, int size) {
         auto* v = static_cast<std::vector<std::uint8_t>*>(context);

@@ -26,6 +26,9 @@ Image downsample2(const Image& image);
 
 // Draws `text` (ASCII, stb_easy_font, ~6 px per character at scale 1) with its top-left
 // corner at (x, y), clipped to the image.
+// The largest image encode_png accepts, in bytes of its rows (4·width + 1)·height.
+inline constexpr std::uint64_t kMaxPngBytes = std::uint64_t(1) << 30;
+
 void draw_text(Image& image, int x, int y, const std::string& text, std::uint32_t rgba, int scale = 1);
 // Width of `text` in pixels at scale 1.
 int text_width(const std::string& text);

@@ -32,6 +32,10 @@ using nlohmann::json;
 
 namespace {
 
+// The contact sheet's pixel budget (64 Mpx: 256 MB of RGBA), shared by all its tiles.
+constexpr std::size_t kContactSheetPixels = std::size_t(64) << 20;
+
+
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
@@ -420,12 +424,20 @@ void SceneRun::record_frame(int f) {
         auto t = Clock::now();
         write_png((out_ / "frames" / frame_name(f, "png")).string(), frame_image_);
         if (std::find(contact_indices_.begin(), contact_indices_.end(), f) != contact_indices_.end()) {
-            thumbnails_.push_back(downsample2(frame_image_));
+            // Tiles are halved until all of them fit the contact sheet's budget, so that
+            // 8192² frames × 1024 tiles never hold tens of gigabytes.
+            Image tile = downsample2(frame_image_);
+            while (tile.width > 32 && double(tile.width) * tile.height * double(contact_indices_.size()) >
+                                          double(kContactSheetPixels))
+                tile = downsample2(tile);
+            // One label size for the whole sheet: large tiles get scale 2, the rest scale 1.
+            const int scale = tile.width >= 480 ? 2 : 1;
             char text[64];
             std::snprintf(text, sizeof text, "frame %d  t = %.2f s", f, rec.time);
-            if (text_width(text) + 3 > thumbnails_.back().width)  // a small tile: the short form
+            if ((text_width(text) + 3) * scale > tile.width)  // a small tile: the short form
                 std::snprintf(text, sizeof text, "%d %.1fs", f, rec.time);
-            label(thumbnails_.back(), text, 2);
+            label(tile, text, scale);
+            thumbnails_.push_back(std::move(tile));
         }
         timers_.png += ms_since(t);
     }

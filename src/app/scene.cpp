@@ -38,7 +38,7 @@ Scene builtin_scene(const std::string& name) {
         SheetParams& p = s.deformer.sheet;
         p.fold_mode = FoldMode::hinge;
         p.axis_policy = FoldAxisPolicy::angle;
-        p.lift = 25.0f;
+        p.lift = 28.0f;
         p.max_fold = 0.04f;
         p.falloff = 2.5f;
         p.reach = 2.5f;
@@ -46,7 +46,7 @@ Scene builtin_scene(const std::string& name) {
         p.alpha = 0.002f;
         p.beta = 2.5f;
         s.deformer.relax.iterations = 128;
-        s.deformer.padding = 0.03f;  // a thicker lattice: hinge creases invert no tetrahedra
+        s.deformer.padding = 0.04f;  // a thicker lattice: hinge creases invert no tetrahedra
         s.camera.azimuth_deg = -60.0f;
         s.camera.elevation_deg = 40.0f;
         s.camera.margin = 1.25f;
