@@ -5,7 +5,7 @@
 # sheet scene with the variant's deformer.sheet fields), runs
 #   simffd run <variant>.json --frames 150 --export-meshes --out OUT_ROOT/<variant>
 # and prints bench/sheet_locality.py's report; the contact sheets are copied to
-# /tmp/sheet_<variant>.png. The values are the ones recommended for the built-in scene.
+# /tmp/sheet_<variant>.png.
 set -euo pipefail
 build=${1:-build}
 root=${2:-/tmp/sheet_variants}
@@ -31,6 +31,8 @@ PY
     echo "== $name: $*"
     python3 "$here/sheet_locality.py" "$root/$name"
 }
-variant literal method=fold fold_mode=literal
-variant hinge method=fold fold_mode=hinge axis_policy=angle lift=25 max_fold=0.04 falloff=2.5 reach=2.5 sink=1.0 alpha=0.002 beta=2.5
+# literal: eq. 4–6 as printed with the previous built-in scene's values (the library defaults,
+# folds clamped at 0.15); hinge: the built-in scene as it is; springs: the spring model.
+variant literal method=fold fold_mode=literal axis_policy=alternate lift=0.6 max_fold=0.15 falloff=1.5707963 alpha=0.0004 beta=0.5
+variant hinge method=fold fold_mode=hinge
 variant springs method=springs contraction=2 spring_iterations=512
