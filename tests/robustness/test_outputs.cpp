@@ -4,6 +4,8 @@
 // leaves an earlier run's frames beside its own summary; two runs on one DIR at once: the
 // second fails at once with the lock message.
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <csignal>
 #include <filesystem>
 #include <string>
@@ -18,6 +20,7 @@
 #include <unistd.h>
 
 #include "app_test_util.hpp"
+#include "image.hpp"
 #include "mesh_io.hpp"
 #include "robustness_util.hpp"
 
@@ -332,3 +335,56 @@ TEST(OutputsGpu, RenderedRunFailingKeepsTheEarlierSetAndANonRenderRunDropsItsFra
 }
 
 }  // namespace
+
+// A full filesystem for real (issue 16.4): a 1 MiB tmpfs, where root may mount one (CI
+// runs as root); skipped with the reason elsewhere. The first run fits; the second, with
+// per-frame meshes, runs out of space midway: it fails naming the reason, and the first
+// run's set is still there byte for byte.
+TEST(OutputsFullDisk, RunThatFillsTheDiskKeepsTheEarlierSet) {
+    const fs::path dir = app::test::temp_dir("rob_full");
+    const fs::path mnt = dir / "small";
+    fs::create_directories(mnt);
+    const std::string mount = "mount -t tmpfs -o size=1m simffd_test " + mnt.string() + " 2>/dev/null";
+    if (::geteuid() != 0 || std::system(mount.c_str()) != 0) {
+        std::printf("skipped: cannot mount a tmpfs here (needs root and mount rights)\n");
+        fs::remove_all(dir);
+        GTEST_SKIP() << "cannot mount a tmpfs here (needs root and mount rights)";
+    }
+    struct Unmount {
+        fs::path at, dir;
+        ~Unmount() {
+            const std::string cmd = "umount " + at.string();
+            if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "could not unmount %s\n", at.c_str());
+            std::error_code ec;
+            fs::remove_all(dir, ec);
+        }
+    } unmount{mnt, dir};
+    const fs::path out = mnt / "out";
+    const ProcessResult first = robustness::simffd(cpu_run(out, 2, false));
+    ASSERT_TRUE(first.exited_with(0)) << describe(first);
+    const auto before = snapshot(out);
+    const ProcessResult r = robustness::simffd(cpu_run(out, 60, true));  // ~45 kB per frame
+    ASSERT_TRUE(r.exited_with(1)) << describe(r);
+    EXPECT_TRUE(contains(r.err, "No space left on device")) << r.err;
+    EXPECT_EQ(snapshot(out), before);
+    EXPECT_TRUE(staging_dirs(out).empty()) << ::testing::PrintToString(staging_dirs(out));
+}
+
+// stb_image_write sizes its buffers with int arithmetic: an image past kMaxPngBytes is
+// refused before a pixel is read (issue 16.7), and one just inside is encoded.
+TEST(PngEncoder, RefusesImagesBeyondItsIntArithmetic) {
+    app::Image huge;
+    huge.width = 20000;
+    huge.height = 20000;  // (4·w + 1)·h = 1.6 GB of rows; no pixels allocated
+    try {
+        (void)app::encode_png(huge);
+        ADD_FAILURE() << "a 20000² PNG was accepted";
+    } catch (const std::runtime_error& e) {  // simffd::Error
+        EXPECT_TRUE(contains(e.what(), "beyond the 1024 MiB the encoder handles")) << e.what();
+    }
+    app::Image small;
+    small.width = 3;
+    small.height = 2;
+    small.rgba.assign(3 * 2 * 4, 0x7f);
+    EXPECT_GT(app::encode_png(small).size(), 8u);
+}
