@@ -216,6 +216,19 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
     EXPECT_GT(cs.max_stretch_before, 1.0f + s.settings.relax.tau);
 }
 
+// Two deformers stepped with the same fields end with the same bits in every stage.
+void expect_same_bits_after_steps(vk::VulkanDeformer& a, vk::VulkanDeformer& b, const Scenario& s) {
+    for (int step = 0; step < s.steps; ++step) {
+        const Fields f = fields_for(s, step);
+        a.step(f.view(), s.dt);
+        b.step(f.view(), s.dt);
+    }
+    StageData sa, sb;
+    a.read_stages(sa);
+    b.read_stages(sb);
+    expect_same_bits(sa, sb);
+}
+
 class Parity : public GpuTest {};
 
 TEST_F(Parity, MatchStageByStage) {
@@ -291,15 +304,7 @@ TEST_F(Parity, LargeMeshSplitsBindingsIntoChunks) {
         EXPECT_EQ(whole.bin_chunk_count(), 1u);
         EXPECT_GT(split.vertex_chunk_count(), 3u);
         EXPECT_GT(split.bin_chunk_count(), 3u);
-        StageData a, b;
-        for (int step = 0; step < s.steps; ++step) {
-            const Fields f = fields_for(s, step);
-            whole.step(f.view(), s.dt);
-            split.step(f.view(), s.dt);
-        }
-        whole.read_stages(a);
-        split.read_stages(b);
-        expect_same_bits(a, b);
+        expect_same_bits_after_steps(whole, split, s);
     }
     run_parity(ctx_, s, chunked);
 }
@@ -315,15 +320,7 @@ TEST_F(Parity, SmoothNormalsSplitCornerTableIntoChunks) {
     vk::VulkanDeformer whole(ctx_, s.mesh.view(), s.settings);
     vk::VulkanDeformer split(ctx_, s.mesh.view(), s.settings, chunked);
     EXPECT_GT(split.vertex_chunk_count(), 3u);  // by the corners (~1 MB), not the rest vertices
-    StageData a, b;
-    for (int step = 0; step < s.steps; ++step) {
-        const Fields f = fields_for(s, step);
-        whole.step(f.view(), s.dt);
-        split.step(f.view(), s.dt);
-    }
-    whole.read_stages(a);
-    split.read_stages(b);
-    expect_same_bits(a, b);
+    expect_same_bits_after_steps(whole, split, s);
 }
 
 // cof(F) normals (NormalMode::tet) stage by stage too.

@@ -22,6 +22,29 @@ namespace simffd::robustness {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
+namespace {
+
+// execve's argv and envp (this environment with options.env applied), built before fork:
+// the child must not allocate.
+struct ExecArgs {
+    std::vector<std::string> env_strings, arg_strings;
+    std::vector<char*> envp, argv;
+    ExecArgs(const std::vector<std::string>& args, const ProcessOptions& options) : arg_strings(args) {
+        for (char** e = environ; *e; ++e) {
+            std::string kv = *e;
+            if (!options.env.count(kv.substr(0, kv.find('=')))) env_strings.push_back(kv);
+        }
+        for (auto& [key, value] : options.env)
+            if (value) env_strings.push_back(key + "=" + *value);
+        for (auto& s : env_strings) envp.push_back(s.data());
+        envp.push_back(nullptr);
+        for (auto& a : arg_strings) argv.push_back(a.data());
+        argv.push_back(nullptr);
+    }
+};
+
+}  // namespace
+
 ProcessResult run_process(const std::vector<std::string>& args, const ProcessOptions& options) {
     ProcessResult r;
     int out_pipe[2], err_pipe[2];
@@ -32,20 +55,9 @@ ProcessResult run_process(const std::vector<std::string>& args, const ProcessOpt
         return r;
     }
     // Everything the child needs is prepared before fork (no allocation after it).
-    std::vector<std::string> env_strings;
-    for (char** e = environ; *e; ++e) {
-        std::string kv = *e;
-        const std::string key = kv.substr(0, kv.find('='));
-        if (!options.env.count(key)) env_strings.push_back(kv);
-    }
-    for (auto& [key, value] : options.env)
-        if (value) env_strings.push_back(key + "=" + *value);
-    std::vector<char*> envp, argv;
-    for (auto& s : env_strings) envp.push_back(s.data());
-    envp.push_back(nullptr);
-    std::vector<std::string> args_copy = args;
-    for (auto& a : args_copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
+    ExecArgs exec(args, options);
+    std::vector<char*>& envp = exec.envp;
+    std::vector<char*>& argv = exec.argv;
 
     const auto start = Clock::now();
     const pid_t pid = ::fork();
@@ -124,19 +136,9 @@ ProcessResult run_process(const std::vector<std::string>& args, const ProcessOpt
 }
 
 int start_process(const std::vector<std::string>& args, const ProcessOptions& options) {
-    std::vector<std::string> env_strings;
-    for (char** e = environ; *e; ++e) {
-        std::string kv = *e;
-        if (!options.env.count(kv.substr(0, kv.find('=')))) env_strings.push_back(kv);
-    }
-    for (auto& [key, value] : options.env)
-        if (value) env_strings.push_back(key + "=" + *value);
-    std::vector<char*> envp, argv;
-    for (auto& s : env_strings) envp.push_back(s.data());
-    envp.push_back(nullptr);
-    std::vector<std::string> args_copy = args;
-    for (auto& a : args_copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
+    ExecArgs exec(args, options);
+    std::vector<char*>& envp = exec.envp;
+    std::vector<char*>& argv = exec.argv;
     const pid_t pid = ::fork();
     if (pid < 0) return -1;
     if (pid == 0) {
