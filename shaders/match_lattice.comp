@@ -26,7 +26,7 @@ void main() {
     if (v >= pc.vertex_count) return;
     ivec3 n = params.lattice_cells.xyz;
     int slice = int(v) / ((n.x + 1) * (n.y + 1));
-    int anchor = params.match_chain.x;
+    int anchor = params.model_layout.x;
     vec3 x = rest[v].xyz;
     if (slice == anchor) {
         deformed[v] = vec4(x, 0.0);

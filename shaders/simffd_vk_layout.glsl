@@ -132,7 +132,7 @@ struct GpuParams {
     vec4 lattice_y;           // xyz: e_y; w: 1/h_y
     vec4 lattice_z;           // xyz: e_z; w: 1/h_z
     vec4 lattice_cell_size;   // xyz: h = s / n (Lattice::cell_size)
-    ivec4 lattice_cells;      // xyz: n; w: model (0 match, 1 sheet)
+    ivec4 lattice_cells;      // xyz: n; w: unused
     mat4 object_to_world;
     mat4 normal_to_world;     // inverse transpose of object_to_world's upper 3x3
     vec4 drive;               // alpha, beta, temperature threshold, pyrolysis threshold
@@ -142,12 +142,12 @@ struct GpuParams {
     vec4 sheet_shape;         // lift λ, pull μ, falloff f (cells), hinge reach f_u (cells)
     uvec4 sheet_policy;       // window shape, fold-axis policy, seed,
                               // fold mode (bits 0–3) | sheet method << 4
-    ivec4 match_chain;        // x: anchor slice
+    ivec4 model_layout;       // packed by the model's GPU half (vulkan/gpu_models.cpp):
+                              // x: anchor slice (match_lattice.comp); y: drive pairs per
+                              // cell (1: faces (2c, 2c+1); 2: also (4c+2, 4c+3), 4 faces a
+                              // cell); z: 1 = limit the bend by accumulate.zw
     vec4 relax;               // tau, omega, z: the sheet hinge's sink (cells)
 };
-
-const int SIMFFD_MODEL_MATCH = 0;
-const int SIMFFD_MODEL_SHEET = 1;
 
 struct AveragePush {
     uint block_begin;         // first block of this chunk

@@ -7,6 +7,7 @@ add_library(simffd_core
     inverse.cpp
     lattice.cpp
     match.cpp
+    models.cpp
     mesh.cpp
     normals.cpp
     relax.cpp

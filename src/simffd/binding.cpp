@@ -4,43 +4,18 @@
 #include <cmath>
 
 #include <simffd/error.hpp>
+#include <simffd/models.hpp>
 #include <simffd/tets.hpp>
 
 namespace simffd {
 
 std::size_t proxy_face_count(const Lattice& l, Model model) {
-    return model == Model::match ? 4 * std::size_t(l.cells.z) : 2 * std::size_t(l.cells.x) * l.cells.y;
+    return model_definition(model).face_count(l);
 }
-
-namespace {
-
-constexpr float kEndCapCos = 0.906307787f;  // cos 25°: match end caps are not mapped
-constexpr float kRimCos = 0.5f;             // sheet rims: |n·e_z| < 0.5 are not mapped
-
-// The proxy face of one triangle, or -1 when it is not mapped.
-long face_of_triangle(const Lattice& l, Model model, glm::vec3 centroid, glm::vec3 unit_normal) {
-    glm::vec3 grid = l.to_grid(centroid);
-    float nz = glm::dot(unit_normal, l.frame.z);
-    if (model == Model::match) {
-        if (std::abs(nz) > kEndCapCos) return -1;
-        int k = std::clamp(int(std::floor(grid.z)), 0, l.cells.z - 1);
-        glm::vec3 d = centroid - l.frame.origin;
-        float hx = 0.5f * l.extent.x, hy = 0.5f * l.extent.y;
-        float x = glm::dot(d, l.frame.x) - hx, y = glm::dot(d, l.frame.y) - hy;
-        int side = std::abs(x) * hy >= std::abs(y) * hx ? (x >= 0.0f ? kPlusX : kMinusX)
-                                                        : (y >= 0.0f ? kPlusY : kMinusY);
-        return 4L * k + side;
-    }
-    if (std::abs(nz) < kRimCos) return -1;
-    int i = std::clamp(int(std::floor(grid.x)), 0, l.cells.x - 1);
-    int j = std::clamp(int(std::floor(grid.y)), 0, l.cells.y - 1);
-    return 2L * (i + long(l.cells.x) * j) + (nz > 0.0f ? kTop : kBottom);
-}
-
-}  // namespace
 
 FaceBins bin_triangles(const MeshView& mesh, const Lattice& l, Model model) {
-    const std::size_t faces = proxy_face_count(l, model);
+    const ModelDefinition& definition = model_definition(model);
+    const std::size_t faces = definition.face_count(l);
     const std::size_t tris = mesh.triangle_count();
     std::vector<long> face(tris, -1);
     std::vector<float> area(tris, 0.0f);
@@ -52,7 +27,7 @@ FaceBins bin_triangles(const MeshView& mesh, const Lattice& l, Model model) {
         glm::vec3 n = glm::cross(b - a, c - a);
         float len = glm::length(n);
         if (!(len > 0.0f)) continue;  // zero-area triangles carry no weight
-        face[t] = face_of_triangle(l, model, (a + b + c) / 3.0f, n / len);
+        face[t] = definition.face_of_triangle(l, (a + b + c) / 3.0f, n / len);
         area[t] = 0.5f * len;
         if (face[t] >= 0) ++bins.offsets[std::size_t(face[t]) + 1];
     }

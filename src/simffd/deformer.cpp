@@ -5,12 +5,13 @@
 
 #include <simffd/detail/shared_math.hpp>
 #include <simffd/error.hpp>
+#include <simffd/models.hpp>
 #include <simffd/tets.hpp>
 
 namespace simffd {
 
 void validate_settings(const DeformerSettings& s) {
-    if (s.model != Model::match && s.model != Model::sheet) throw Error("unknown model");
+    model_definition(s.model);  // throws for a value that is no model
     if (s.normals != NormalMode::smooth && s.normals != NormalMode::tet)
         throw Error("unknown normal mode");
     validate_match_params(s.match);
@@ -31,21 +32,15 @@ void validate_settings(const DeformerSettings& s) {
 Binding make_binding(const MeshView& mesh, const DeformerSettings& s) {
     validate_mesh(mesh);
     validate_settings(s);
+    const ModelDefinition& model = model_definition(s.model);
     Binding b;
     b.model = s.model;
-    const glm::ivec3 cells = s.model == Model::match ? glm::ivec3(1, 1, s.match.cells)
-                                                     : glm::ivec3(s.sheet.cells_x, s.sheet.cells_y, 1);
-    if (s.explicit_frame)
-        b.lattice = fit_lattice(mesh, s.frame, cells, s.padding);
-    else if (s.model == Model::match)
-        b.lattice = fit_match_lattice(mesh, cells.z, s.padding);
-    else
-        b.lattice = fit_sheet_lattice(mesh, cells.x, cells.y, s.padding);
+    b.lattice = s.explicit_frame ? fit_lattice(mesh, s.frame, model.cells(s), s.padding)
+                                 : model.fit(mesh, s);
     b.rest_lattice = b.lattice.rest_vertices();
     b.faces = bin_triangles(mesh, b.lattice, s.model);
     b.springs = build_springs(b.lattice);
-    b.pinned = s.model == Model::match ? match_pinned(b.lattice, s.match.anchor)
-                                       : std::vector<std::uint8_t>(b.lattice.vertex_count(), 0);
+    b.pinned = model.pinned(b.lattice, s);
     if (s.normals == NormalMode::smooth) b.corners = build_vertex_corners(mesh);
     return b;
 }
@@ -112,30 +107,18 @@ void CpuDeformer::step(const FieldsView& fields, float dt) {
     average_faces(binding_.faces, mesh, fields, stages_.face_values, settings_.threads);
 
     // 2. Per-cell drive and accumulation.
-    const bool is_match = binding_.model == Model::match;
-    const float limit = is_match ? settings_.match.max_angle : settings_.sheet.max_fold;
-    const bool instantaneous = is_match ? settings_.match.instantaneous : settings_.sheet.instantaneous;
-    if (is_match)
-        match_drive(lattice, stages_.face_values, settings_.match, stages_.drive);
-    else
-        sheet_drive(lattice, stages_.face_values, settings_.sheet, stages_.drive);
-    const glm::vec2 bend_limits = is_match ? match_bend_limits(lattice, settings_.match) : glm::vec2(0.0f);
+    const ModelDefinition& model = model_definition(binding_.model);
+    model.drive(lattice, stages_.face_values, settings_, stages_.drive);
+    const Accumulation acc = model.accumulation(lattice, settings_);
     for (std::size_t c = 0; c < stages_.state.size(); ++c) {
         for (int a = 0; a < 2; ++a)
             stages_.state[c][a] = shared::simffd_accumulate(stages_.state[c][a], stages_.drive[c][a],
-                                                            dt, limit, instantaneous);
-        stages_.state[c] = shared::simffd_limit_bend(stages_.state[c], bend_limits);
+                                                            dt, acc.limit, acc.instantaneous);
+        stages_.state[c] = shared::simffd_limit_bend(stages_.state[c], acc.bend_limits);
     }
 
     // 3. Lattice deformation, from the rest lattice and the accumulated state.
-    if (is_match)
-        match_lattice(lattice, stages_.state, settings_.match.anchor, stages_.lattice_deformed);
-    else if (settings_.sheet.method == SheetMethod::springs)  // warm start: the previous step
-        sheet_springs(lattice, binding_.springs, stages_.state, settings_.sheet,
-                      stages_.lattice_deformed, settings_.threads);
-    else
-        sheet_lattice(lattice, stages_.state, settings_.sheet, stages_.lattice_deformed,
-                      settings_.threads);
+    model.deform(binding_, stages_.state, settings_, stages_.lattice_deformed);
 
     // 4. Strain-limiting relaxation.
     stats_.max_stretch_before = max_stretch(binding_.springs, stages_.lattice_deformed);

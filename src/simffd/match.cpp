@@ -1,11 +1,13 @@
 #include <simffd/match.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
 #include <simffd/binding.hpp>
 #include <simffd/detail/shared_math.hpp>
 #include <simffd/error.hpp>
+#include <simffd/models.hpp>
 
 namespace simffd {
 
@@ -104,6 +106,61 @@ void match_lattice(const Lattice& l, std::span<const glm::vec2> bend, Anchor anc
         compose(A, b, s, -1.0f);
         move_slice(s, A, b);
     }
+}
+
+// --- The match as a model (models.hpp) ---
+
+namespace {
+
+constexpr float kEndCapCos = 0.906307787f;  // cos 25°: match end caps are not mapped
+
+// Cylindrical map (DESIGN §3): the side of the cross-section the centroid lies towards.
+long match_face_of_triangle(const Lattice& l, glm::vec3 centroid, glm::vec3 unit_normal) {
+    glm::vec3 grid = l.to_grid(centroid);
+    float nz = glm::dot(unit_normal, l.frame.z);
+    if (std::abs(nz) > kEndCapCos) return -1;
+    int k = std::clamp(int(std::floor(grid.z)), 0, l.cells.z - 1);
+    glm::vec3 d = centroid - l.frame.origin;
+    float hx = 0.5f * l.extent.x, hy = 0.5f * l.extent.y;
+    float x = glm::dot(d, l.frame.x) - hx, y = glm::dot(d, l.frame.y) - hy;
+    int side = std::abs(x) * hy >= std::abs(y) * hx ? (x >= 0.0f ? kPlusX : kMinusX)
+                                                    : (y >= 0.0f ? kPlusY : kMinusY);
+    return 4L * k + side;
+}
+
+}  // namespace
+
+const ModelDefinition& match_model_definition() {
+    static const ModelDefinition definition{
+        .model = Model::match,
+        .name = "match",
+        .simulated = true,
+        .cells = [](const DeformerSettings& s) { return glm::ivec3(1, 1, s.match.cells); },
+        .fit = [](const MeshView& mesh, const DeformerSettings& s) {
+            return fit_match_lattice(mesh, s.match.cells, s.padding);
+        },
+        .face_count = [](const Lattice& l) { return 4 * std::size_t(l.cells.z); },
+        .face_of_triangle = match_face_of_triangle,
+        .pinned = [](const Lattice& l, const DeformerSettings& s) {
+            return match_pinned(l, s.match.anchor);
+        },
+        .pivots = [](const Lattice& l) {
+            std::vector<glm::vec3> pivots;
+            for (int k = 0; k < l.cells.z; ++k) pivots.push_back(match_pivot(l, k));
+            return pivots;
+        },
+        .drive = [](const Lattice& l, std::span<const glm::vec4> faces, const DeformerSettings& s,
+                    std::vector<glm::vec2>& drive) { match_drive(l, faces, s.match, drive); },
+        .accumulation = [](const Lattice& l, const DeformerSettings& s) {
+            return Accumulation{s.match.max_angle, s.match.instantaneous,
+                                match_bend_limits(l, s.match)};
+        },
+        .deform = [](const Binding& b, std::span<const glm::vec2> state, const DeformerSettings& s,
+                     std::vector<glm::vec3>& deformed) {
+            match_lattice(b.lattice, state, s.match.anchor, deformed);
+        },
+    };
+    return definition;
 }
 
 }  // namespace simffd

@@ -15,6 +15,7 @@
 #include <simffd/detail/parallel.hpp>
 #include <simffd/detail/shared_math.hpp>
 #include <simffd/error.hpp>
+#include <simffd/models.hpp>
 
 namespace simffd {
 
@@ -403,6 +404,62 @@ void sheet_springs(const Lattice& l, const Springs& s, std::span<const glm::vec2
         });
         x.swap(other);
     }
+}
+
+// --- The sheet as a model (models.hpp) ---
+
+namespace {
+
+constexpr float kRimCos = 0.5f;  // sheet rims: |n·e_z| < 0.5 are not mapped
+
+// Orthogonal map (DESIGN §3): the cell under the centroid, top or bottom by the normal.
+long sheet_face_of_triangle(const Lattice& l, glm::vec3 centroid, glm::vec3 unit_normal) {
+    glm::vec3 grid = l.to_grid(centroid);
+    float nz = glm::dot(unit_normal, l.frame.z);
+    if (std::abs(nz) < kRimCos) return -1;
+    int i = std::clamp(int(std::floor(grid.x)), 0, l.cells.x - 1);
+    int j = std::clamp(int(std::floor(grid.y)), 0, l.cells.y - 1);
+    return 2L * (i + long(l.cells.x) * j) + (nz > 0.0f ? kTop : kBottom);
+}
+
+}  // namespace
+
+const ModelDefinition& sheet_model_definition() {
+    static const ModelDefinition definition{
+        .model = Model::sheet,
+        .name = "sheet",
+        .simulated = true,
+        .cells = [](const DeformerSettings& s) {
+            return glm::ivec3(s.sheet.cells_x, s.sheet.cells_y, 1);
+        },
+        .fit = [](const MeshView& mesh, const DeformerSettings& s) {
+            return fit_sheet_lattice(mesh, s.sheet.cells_x, s.sheet.cells_y, s.padding);
+        },
+        .face_count = [](const Lattice& l) { return 2 * std::size_t(l.cells.x) * l.cells.y; },
+        .face_of_triangle = sheet_face_of_triangle,
+        .pinned = [](const Lattice& l, const DeformerSettings&) {
+            return std::vector<std::uint8_t>(l.vertex_count(), 0);  // nothing is held
+        },
+        .pivots = [](const Lattice& l) {  // the cell centres (sheet_lattice's fold origins)
+            std::vector<glm::vec3> pivots;
+            for (int j = 0; j < l.cells.y; ++j)
+                for (int i = 0; i < l.cells.x; ++i) pivots.push_back(l.cell_center(i, j, 0));
+            return pivots;
+        },
+        .drive = [](const Lattice& l, std::span<const glm::vec4> faces, const DeformerSettings& s,
+                    std::vector<glm::vec2>& drive) { sheet_drive(l, faces, s.sheet, drive); },
+        .accumulation = [](const Lattice&, const DeformerSettings& s) {
+            return Accumulation{s.sheet.max_fold, s.sheet.instantaneous, glm::vec2(0.0f)};
+        },
+        .deform = [](const Binding& b, std::span<const glm::vec2> state, const DeformerSettings& s,
+                     std::vector<glm::vec3>& deformed) {
+            if (s.sheet.method == SheetMethod::springs)  // warm start: the previous step
+                sheet_springs(b.lattice, b.springs, state, s.sheet, deformed, s.threads);
+            else
+                sheet_lattice(b.lattice, state, s.sheet, deformed, s.threads);
+        },
+    };
+    return definition;
 }
 
 }  // namespace simffd

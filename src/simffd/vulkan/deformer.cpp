@@ -21,9 +21,11 @@
 #include <string>
 
 #include <simffd/inverse.hpp>
+#include <simffd/models.hpp>
 #include <simffd/tets.hpp>
 
 #include "check.hpp"
+#include "gpu_models.hpp"
 #include "layout.hpp"
 #include "resources.hpp"
 
@@ -33,10 +35,8 @@
 #include "drive_spv.h"
 #include "map_forward_spv.h"
 #include "map_inverse_spv.h"
-#include "match_lattice_spv.h"
 #include "normals_spv.h"
 #include "relax_spv.h"
-#include "sheet_lattice_spv.h"
 #include "spring_model_spv.h"
 #include "stats_spv.h"
 
@@ -140,55 +140,24 @@ Mesh copy_rest_mesh(const MeshView& view) {
     return m;
 }
 
-// Rotation pivots of the match cells (the centre of each cell's cross-section on its axis)
-// or the sheet's cell centres, exactly as match_lattice / sheet_lattice compute them.
-std::vector<glm::vec4> lattice_pivots(const Lattice& l, Model model) {
-    std::vector<glm::vec4> pivots;
-    pivots.reserve(l.cell_count());
-    if (model == Model::match) {
-        for (int k = 0; k < l.cells.z; ++k)
-            pivots.push_back(v4(match_pivot(l, k)));
-    } else {
-        for (int j = 0; j < l.cells.y; ++j)
-            for (int i = 0; i < l.cells.x; ++i) pivots.push_back(v4(l.cell_center(i, j, 0)));
-    }
-    return pivots;
-}
-
 gpu::GpuParams make_params(const Binding& b, const DeformerSettings& s) {
     const Lattice& l = b.lattice;
-    const bool match = b.model == Model::match;
     gpu::GpuParams p{};
     p.lattice_origin = v4(l.frame.origin);
     p.lattice_x = l.grid_axis(0);
     p.lattice_y = l.grid_axis(1);
     p.lattice_z = l.grid_axis(2);
     p.lattice_cell_size = v4(l.cell_size());
-    p.lattice_cells =
-        glm::ivec4(l.cells, match ? gpu::SIMFFD_MODEL_MATCH : gpu::SIMFFD_MODEL_SHEET);
+    p.lattice_cells = glm::ivec4(l.cells, 0);
     p.object_to_world = s.object_to_world;
     // As apply_deformation: the inverse transpose of the upper 3×3.
     p.normal_to_world = glm::mat4(glm::transpose(glm::inverse(glm::mat3(s.object_to_world))));
-    if (match)
-        p.drive = {s.match.alpha, s.match.beta, s.match.temperature_threshold,
-                   s.match.pyrolysis_threshold};
-    else
-        p.drive = {s.sheet.alpha, s.sheet.beta, s.sheet.temperature_threshold,
-                   s.sheet.pyrolysis_threshold};
-    p.accumulate = {match ? s.match.max_angle : s.sheet.max_fold,
-                    (match ? s.match.instantaneous : s.sheet.instantaneous) ? 1.0f : 0.0f,
-                    s.sheet.contraction, s.sheet.max_contraction};
-    if (match) {  // zw: the match's bend limits, the sheet's spring contraction
-        const glm::vec2 limits = match_bend_limits(l, s.match);
-        p.accumulate.z = limits.x;
-        p.accumulate.w = limits.y;
-    }
     p.sheet_shape = {s.sheet.lift, s.sheet.pull, s.sheet.falloff, s.sheet.reach};
     p.sheet_policy = {std::uint32_t(s.sheet.window), std::uint32_t(s.sheet.axis_policy),
                       s.sheet.seed,
                       std::uint32_t(s.sheet.fold_mode) | (std::uint32_t(s.sheet.method) << 4)};
-    p.match_chain = {match ? anchor_slice(l, s.match.anchor) : 0, 0, 0, 0};
     p.relax = {s.relax.tau, s.relax.omega, s.sheet.sink, 0.0f};
+    detail::gpu_model(b.model).pack(b, s, p);  // drive, accumulate, model_layout
     return p;
 }
 
@@ -221,9 +190,7 @@ struct VulkanDeformer::Impl {
         inverse_kernel;
     std::unique_ptr<Kernel> spring_kernel;  // sheet method springs only
     std::array<VkDescriptorSet, 2> spring_sets{};  // deformed→r0, r0→deformed
-    bool springs() const {
-        return binding.model == Model::sheet && settings.sheet.method == SheetMethod::springs;
-    }
+    bool springs() const { return detail::gpu_model(binding.model).uses_spring_kernel(settings); }
 
     // Built once: parameters, mesh and binding tables.
     Buffer params, block_starts, block_offsets, block_vertex_offsets, block_vertices,
@@ -409,7 +376,8 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     std::vector<glm::vec4> host_rest_lattice(lattice_vertices);
     for (std::size_t v = 0; v < lattice_vertices; ++v)
         host_rest_lattice[v] = v4(binding.rest_lattice[v]);
-    const std::vector<glm::vec4> host_pivots = lattice_pivots(l, binding.model);
+    std::vector<glm::vec4> host_pivots;
+    for (glm::vec3 c : model_definition(binding.model).pivots(l)) host_pivots.push_back(v4(c));
     std::vector<std::uint32_t> host_pinned(lattice_vertices, 0);
     for (std::size_t v = 0; v < binding.pinned.size(); ++v) host_pinned[v] = binding.pinned[v];
     std::vector<float> host_rest_vertices(6 * vertex_count);
@@ -540,11 +508,9 @@ void VulkanDeformer::Impl::create_kernels(std::uint32_t wg, VkPipelineCache pipe
         make(simffd_spv_average_faces, SIMFFD_AVERAGE_FACES_FACE_REFS,
              sizeof(AverageFacesPush), "average_faces", SIMFFD_AVERAGE_LANES);
     drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
-    lattice_kernel = binding.model == Model::match
-                         ? make(simffd_spv_match_lattice, SIMFFD_LATTICE_DEFORMED,
-                                sizeof(LatticePush), "match_lattice")
-                         : make(simffd_spv_sheet_lattice, SIMFFD_LATTICE_DEFORMED,
-                                sizeof(LatticePush), "sheet_lattice");
+    const detail::GpuModel& model = detail::gpu_model(binding.model);
+    lattice_kernel = make(model.lattice_spirv, SIMFFD_LATTICE_DEFORMED, sizeof(LatticePush),
+                          model.lattice_kernel_name);
     relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_SPARE, sizeof(RelaxPush), "relax");
     // A lattice with at most one vertex per invocation of the largest workgroup relaxes all
     // K iterations in one dispatch of one workgroup (DESIGN §6).

@@ -1,0 +1,61 @@
+#include "gpu_models.hpp"
+
+#include <string>
+
+#include <simffd/error.hpp>
+#include <simffd/match.hpp>
+
+#include "match_lattice_spv.h"
+#include "sheet_lattice_spv.h"
+
+namespace simffd::vk::detail {
+
+namespace {
+
+bool never(const DeformerSettings&) {
+    return false;
+}
+
+const GpuModel kMatch{
+    .model = Model::match,
+    .lattice_spirv = ::simffd_spv_match_lattice,
+    .lattice_kernel_name = "match_lattice",
+    .uses_spring_kernel = never,
+    .pack = [](const Binding& b, const DeformerSettings& s, gpu::GpuParams& p) {
+        p.drive = {s.match.alpha, s.match.beta, s.match.temperature_threshold,
+                   s.match.pyrolysis_threshold};
+        const glm::vec2 limits = match_bend_limits(b.lattice, s.match);
+        p.accumulate = {s.match.max_angle, s.match.instantaneous ? 1.0f : 0.0f, limits.x, limits.y};
+        p.model_layout = {anchor_slice(b.lattice, s.match.anchor), 2, 1, 0};
+    },
+};
+
+const GpuModel kSheet{
+    .model = Model::sheet,
+    .lattice_spirv = ::simffd_spv_sheet_lattice,
+    .lattice_kernel_name = "sheet_lattice",
+    .uses_spring_kernel = [](const DeformerSettings& s) {
+        return s.sheet.method == SheetMethod::springs;
+    },
+    .pack = [](const Binding&, const DeformerSettings& s, gpu::GpuParams& p) {
+        p.drive = {s.sheet.alpha, s.sheet.beta, s.sheet.temperature_threshold,
+                   s.sheet.pyrolysis_threshold};
+        // zw: the spring model's contraction (spring_model.comp), no bend limit.
+        p.accumulate = {s.sheet.max_fold, s.sheet.instantaneous ? 1.0f : 0.0f, s.sheet.contraction,
+                        s.sheet.max_contraction};
+        p.model_layout = {0, 1, 0, 0};
+    },
+};
+
+}  // namespace
+
+const GpuModel& gpu_model(Model model) {
+    // The one registry: one line per model, in enum order.
+    static const GpuModel* const registry[] = {&kMatch, &kSheet};
+    const auto index = static_cast<std::size_t>(model);
+    if (index >= std::size(registry) || registry[index]->model != model)
+        throw Error("VulkanDeformer: unknown model " + std::to_string(static_cast<int>(model)));
+    return *registry[index];
+}
+
+}  // namespace simffd::vk::detail
