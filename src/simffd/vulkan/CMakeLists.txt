@@ -7,6 +7,10 @@ add_library(simffd_vulkan
     context.cpp
     deformer.cpp
     gpu_models.cpp
+    gpu_tables.cpp
+    io.cpp
+    maps.cpp
+    stages.cpp
     resources.cpp)
 add_library(simffd::vulkan ALIAS simffd_vulkan)
 set_target_properties(simffd_vulkan PROPERTIES EXPORT_NAME vulkan OUTPUT_NAME simffd_vulkan
