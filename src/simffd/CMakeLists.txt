@@ -6,6 +6,7 @@ add_library(simffd_core
     fields.cpp
     inverse.cpp
     lattice.cpp
+    lattice_model.cpp
     match.cpp
     models.cpp
     mesh.cpp

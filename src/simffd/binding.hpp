@@ -15,7 +15,10 @@
 
 namespace simffd {
 
-enum class Model { match, sheet };
+// match and sheet are driven by the fields (DESIGN §4, §5); lattice is the plain FFD of
+// every DCC tool: the caller sets the deformed lattice (Deformer::set_lattice), no fields.
+// Each model is defined once (simffd/models.hpp).
+enum class Model { match, sheet, lattice };
 
 // Proxy-face numbering. Match: face = 4·k + side, side 0:+x 1:−x 2:+y 3:−y.
 // Sheet: face = 2·(i + n_x·j) + side, side 0: top (+z) 1: bottom (−z).

@@ -17,6 +17,13 @@ void validate_settings(const DeformerSettings& s) {
     validate_match_params(s.match);
     validate_sheet_params(s.sheet);
     validate_relax_params(s.relax);
+    for (int a = 0; a < 3; ++a)
+        if (s.lattice_cells[a] < 1 || s.lattice_cells[a] > kMaxCellsPerAxis)
+            throw Error("lattice_cells must be within 1.." + std::to_string(kMaxCellsPerAxis) +
+                        " per axis, got " + std::to_string(s.lattice_cells[a]) + " on axis " +
+                        std::to_string(a));
+    if (std::size_t(s.lattice_cells.x) * s.lattice_cells.y * s.lattice_cells.z > kMaxCells)
+        throw Error("lattice_cells: at most 2^20 cells");
     if (!(s.padding >= 0.0f && s.padding <= 10.0f))
         throw Error("padding must be within 0..10, got " + std::to_string(s.padding));
     for (int c = 0; c < 4; ++c)
@@ -97,33 +104,48 @@ void CpuDeformer::apply_stage() {
                        stages_.normals, settings_.threads);
 }
 
+void CpuDeformer::set_lattice(std::span<const glm::vec3> deformed) {
+    const ModelDefinition& model = model_definition(binding_.model);
+    if (model.simulated)
+        throw Error(std::string("set_lattice: the ") + model.name +
+                    " model makes its own lattice; only Model::lattice takes the caller's");
+    validate_lattice_points(binding_.lattice, deformed);
+    stages_.lattice_deformed.assign(deformed.begin(), deformed.end());
+    stages_.lattice_relaxed = stages_.lattice_deformed;
+    apply_stage();
+}
+
 void CpuDeformer::step(const FieldsView& fields, float dt) {
     if (!(std::isfinite(dt) && dt > 0.0f))
         throw Error("step: dt must be > 0 and finite, got " + std::to_string(dt));
     const MeshView mesh = rest_.view();
     const Lattice& lattice = binding_.lattice;
 
-    // 1. Per-face averaging.
-    average_faces(binding_.faces, mesh, fields, stages_.face_values, settings_.threads);
-
-    // 2. Per-cell drive and accumulation.
     const ModelDefinition& model = model_definition(binding_.model);
-    model.drive(lattice, stages_.face_values, settings_, stages_.drive);
-    const Accumulation acc = model.accumulation(lattice, settings_);
-    for (std::size_t c = 0; c < stages_.state.size(); ++c) {
-        for (int a = 0; a < 2; ++a)
-            stages_.state[c][a] = shared::simffd_accumulate(stages_.state[c][a], stages_.drive[c][a],
-                                                            dt, acc.limit, acc.instantaneous);
-        stages_.state[c] = shared::simffd_limit_bend(stages_.state[c], acc.bend_limits);
-    }
+    if (model.simulated) {
+        // 1. Per-face averaging.
+        average_faces(binding_.faces, mesh, fields, stages_.face_values, settings_.threads);
 
-    // 3. Lattice deformation, from the rest lattice and the accumulated state.
-    model.deform(binding_, stages_.state, settings_, stages_.lattice_deformed);
+        // 2. Per-cell drive and accumulation.
+        model.drive(lattice, stages_.face_values, settings_, stages_.drive);
+        const Accumulation acc = model.accumulation(lattice, settings_);
+        for (std::size_t c = 0; c < stages_.state.size(); ++c) {
+            for (int a = 0; a < 2; ++a)
+                stages_.state[c][a] = shared::simffd_accumulate(
+                    stages_.state[c][a], stages_.drive[c][a], dt, acc.limit, acc.instantaneous);
+            stages_.state[c] = shared::simffd_limit_bend(stages_.state[c], acc.bend_limits);
+        }
+
+        // 3. Lattice deformation, from the rest lattice and the accumulated state.
+        model.deform(binding_, stages_.state, settings_, stages_.lattice_deformed);
+    }  // else: the caller's lattice (set_lattice) is in lattice_deformed already
 
     // 4. Strain-limiting relaxation.
     stats_.max_stretch_before = max_stretch(binding_.springs, stages_.lattice_deformed);
     stages_.lattice_relaxed = stages_.lattice_deformed;
-    relax(binding_.springs, binding_.pinned, stages_.lattice_relaxed, settings_.relax, settings_.threads);
+    if (model.simulated)  // the caller's lattice is applied as given
+        relax(binding_.springs, binding_.pinned, stages_.lattice_relaxed, settings_.relax,
+              settings_.threads);
     stats_.max_stretch_after = max_stretch(binding_.springs, stages_.lattice_relaxed);
     stats_.inverted_tets = count_inverted_tets(lattice, stages_.lattice_relaxed);
 

@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -28,6 +29,10 @@ struct DeformerSettings {
     Model model = Model::match;
     MatchParams match;
     SheetParams sheet;
+    // Model::lattice: the resolution (n_x, n_y, n_z) cells, 1..1024 per axis and at most
+    // 2^20 cells; (n_x+1)(n_y+1)(n_z+1) points, as Blender's or Maya's lattice (whose
+    // "points" are these cells + 1). Fitted axis-aligned (or in `frame`), with `padding`.
+    glm::ivec3 lattice_cells{4, 4, 4};
     RelaxParams relax;
     float padding = 0.01f;           // lattice padding, fraction of the largest extent
     bool explicit_frame = false;     // fit in `frame` (resolution from the model's params)
@@ -39,6 +44,10 @@ struct DeformerSettings {
 
 // Throws simffd::Error for any parameter out of its documented range.
 SIMFFD_API void validate_settings(const DeformerSettings& settings);
+
+// Throws simffd::Error unless `deformed` holds one finite point (|x| <= 1e15) per vertex of
+// `lattice` (Lattice::vertex_index order); the message names the first bad index.
+SIMFFD_API void validate_lattice_points(const Lattice& lattice, std::span<const glm::vec3> deformed);
 
 // What is built once per mesh: the fitted lattice and the tables every step gathers over.
 //
@@ -93,6 +102,32 @@ public:
     virtual void read_stages(StageData& out) = 0;
     virtual StepStats stats() const = 0;
     virtual const Binding& binding() const = 0;
+    // Model::lattice only (Error for a simulated model): the deformed lattice, one point per
+    // lattice vertex of binding().lattice in its vertex_index order, in object space (the
+    // rest points are binding().rest_lattice; object_to_world is applied on top), validated
+    // by validate_lattice_points. Applies it at once: positions and normals are ready on
+    // return; step() applies the latest lattice again (and computes stats()), ignoring its
+    // fields (they may be empty); reset() returns to the rest lattice.
+    //
+    // The plain FFD of a DCC tool, e.g. a twist about z on either backend:
+    //
+    //   simffd::DeformerSettings s;
+    //   s.model = simffd::Model::lattice;
+    //   s.lattice_cells = {4, 4, 8};                      // 5×5×9 points
+    //   simffd::CpuDeformer deformer(mesh.view(), s);     // or vk::VulkanDeformer
+    //   const simffd::Lattice& l = deformer.binding().lattice;
+    //   std::vector<glm::vec3> points = deformer.binding().rest_lattice;
+    //   for (glm::vec3& p : points) {                     // turn each z slice
+    //       float a = 0.5f * (p.z - l.frame.origin.z) / l.extent.z;
+    //       p = glm::vec3(cos(a) * p.x - sin(a) * p.y, sin(a) * p.x + cos(a) * p.y, p.z);
+    //   }
+    //   deformer.set_lattice(points);
+    //   draw(deformer.stages().positions, deformer.stages().normals);
+    //
+    // Interpolation is simffd's own: piecewise linear over the 5 tetrahedra of each cell
+    // (DESIGN §2), not Blender's B-spline / trilinear weights; a finer lattice follows a
+    // smooth deformation more closely.
+    virtual void set_lattice(std::span<const glm::vec3> deformed) = 0;
 };
 
 // The reference backend: plain loops, the same formulas as the shaders.
@@ -108,6 +143,7 @@ public:
     void step(const FieldsView& fields, float dt) override;
     void reset() override;
     void read_stages(StageData& out) override { out = stages_; }
+    void set_lattice(std::span<const glm::vec3> deformed) override;
     StepStats stats() const override { return stats_; }
     const Binding& binding() const override { return binding_; }
 

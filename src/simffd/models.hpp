@@ -48,7 +48,7 @@ struct ModelDefinition {
     // Per cell: the rest point its deformation turns about (uploaded for the GPU kernels).
     std::vector<glm::vec3> (*pivots)(const Lattice& lattice);
 
-    // --- Step (DESIGN §4 §5); unused when !simulated ---
+    // --- Step (DESIGN §4 §5); null when !simulated ---
     // Per cell drive from the proxy-face values (StageData::drive layout).
     void (*drive)(const Lattice& lattice, std::span<const glm::vec4> face_values,
                   const DeformerSettings& settings, std::vector<glm::vec2>& drive);

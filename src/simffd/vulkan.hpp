@@ -246,6 +246,10 @@ public:
     void reset() override;
     // Reads every stage's latest output back (waits for the device).
     void read_stages(StageData& out) override;
+    // Model::lattice (see simffd::Deformer::set_lattice): uploads the caller's lattice and
+    // applies it into the output (submits and waits; no record() may be pending). record()
+    // and step() then apply it again, need no fields and dispatch only stats and apply.
+    void set_lattice(std::span<const glm::vec3> deformed) override;
     // Statistics of the latest completed step (step(), or a record() whose submission has
     // finished: each record() ends by setting an event that this checks; never blocks, and
     // never reads a step still in flight). After reset(): the rest shape's (1, 1, 0).

@@ -11,6 +11,7 @@ set(SIMFFD_CORE_TESTS
     test_deformer     # CpuDeformer: determinism, reset, validation, stage data
     test_inverse      # DESIGN §8 rest <-> world maps (added by the lead in 3e3ba10)
     test_normals      # smooth normals: follow the surface, orientation, mirroring, threads
+    test_lattice_model  # Model::lattice: identity, affine, bad points, unknown models
 )
 foreach(name IN LISTS SIMFFD_CORE_TESTS)
     add_executable(simffd_core_${name} ${name}.cpp)

@@ -60,6 +60,7 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
 
     const Mesh rest = detail::copy_rest_mesh(view);
     binding = make_binding(rest.view(), settings);
+    simulated = model_definition(binding.model).simulated;
     vertex_count = rest.positions.size();
     triangle_count = rest.indices.size() / 3;
     const Lattice& l = binding.lattice;
@@ -226,8 +227,9 @@ void VulkanDeformer::Impl::create_kernels(std::uint32_t wg, VkPipelineCache pipe
              sizeof(AverageFacesPush), "average_faces", SIMFFD_AVERAGE_LANES);
     drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
     const detail::GpuModel& model = detail::gpu_model(binding.model);
-    lattice_kernel = make(model.lattice_spirv, SIMFFD_LATTICE_DEFORMED, sizeof(LatticePush),
-                          model.lattice_kernel_name);
+    if (!model.lattice_spirv.empty())
+        lattice_kernel = make(model.lattice_spirv, SIMFFD_LATTICE_DEFORMED, sizeof(LatticePush),
+                              model.lattice_kernel_name);
     relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_SPARE, sizeof(RelaxPush), "relax");
     // A lattice with at most one vertex per invocation of the largest workgroup relaxes all
     // K iterations in one dispatch of one workgroup (DESIGN §6).
@@ -282,7 +284,7 @@ VulkanDeformer::~VulkanDeformer() = default;
 void VulkanDeformer::step(const FieldsView& fields, float dt) {
     if (!(std::isfinite(dt) && dt > 0.0f))
         throw Error("step: dt must be > 0 and finite, got " + std::to_string(dt));
-    upload_fields(fields);
+    if (impl_->simulated) upload_fields(fields);  // the lattice model needs none
     impl_->ctx->submit_and_wait([&](VkCommandBuffer cmd) { record(cmd, dt); });
     impl_->read_timings(true);
 }

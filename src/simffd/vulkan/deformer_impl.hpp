@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <vector>
@@ -90,6 +91,7 @@ struct VulkanDeformer::Impl {
     VkDevice device = VK_NULL_HANDLE;
     DeformerSettings settings;
     Binding binding;
+    bool simulated = true;  // false: the caller's lattice (Model::lattice, set_lattice)
     std::size_t vertex_count = 0;
     std::size_t triangle_count = 0;
     VkDeviceSize max_binding = 0;       // bytes of the largest binding simffd makes
@@ -206,6 +208,9 @@ struct VulkanDeformer::Impl {
     }
 
     void record_average(VkCommandBuffer cmd) const;
+    // The simulated models' stages: average, drive, lattice, relax (stages.cpp).
+    void record_simulation(VkCommandBuffer cmd, float dt,
+                           const std::function<void(std::uint32_t)>& timestamp) const;
     void record_apply(VkCommandBuffer cmd) const;
     // Reads the timestamps of the latest recorded step, if it has completed (or waits).
     void read_timings(bool wait);

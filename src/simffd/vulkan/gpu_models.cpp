@@ -47,11 +47,24 @@ const GpuModel kSheet{
     },
 };
 
+// The caller's lattice: no kernel, nothing to pack (no drive, no accumulation).
+const GpuModel kLattice{
+    .model = Model::lattice,
+    .lattice_spirv = {},
+    .lattice_kernel_name = nullptr,
+    .uses_spring_kernel = never,
+    .pack = [](const Binding&, const DeformerSettings&, gpu::GpuParams& p) {
+        p.drive = glm::vec4(0.0f);
+        p.accumulate = glm::vec4(0.0f);
+        p.model_layout = glm::ivec4(0);
+    },
+};
+
 }  // namespace
 
 const GpuModel& gpu_model(Model model) {
     // The one registry: one line per model, in enum order.
-    static const GpuModel* const registry[] = {&kMatch, &kSheet};
+    static const GpuModel* const registry[] = {&kMatch, &kSheet, &kLattice};
     const auto index = static_cast<std::size_t>(model);
     if (index >= std::size(registry) || registry[index]->model != model)
         throw Error("VulkanDeformer: unknown model " + std::to_string(static_cast<int>(model)));

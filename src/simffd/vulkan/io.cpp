@@ -4,6 +4,8 @@
 #include <cstring>
 #include <string>
 
+#include <simffd/models.hpp>
+
 #include "check.hpp"
 #include "deformer_impl.hpp"
 
@@ -113,6 +115,30 @@ void VulkanDeformer::upload_fields(const FieldsView& f) {
     impl_->fields_ready = true;
 }
 
+void VulkanDeformer::set_lattice(std::span<const glm::vec3> deformed) {
+    Impl& m = *impl_;
+    const ModelDefinition& model = model_definition(m.binding.model);
+    if (model.simulated)
+        throw Error(std::string("VulkanDeformer::set_lattice: the ") + model.name +
+                    " model makes its own lattice; only Model::lattice takes the caller's");
+    validate_lattice_points(m.binding.lattice, deformed);
+    const VkDeviceSize bytes = deformed.size() * sizeof(glm::vec4);
+    Buffer staging(*m.ctx, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::upload);
+    auto* points = static_cast<glm::vec4*>(staging.mapped());
+    for (std::size_t v = 0; v < deformed.size(); ++v) points[v] = v4(deformed[v]);
+    ++m.lattice_epoch;  // the inverse map's tables are stale
+    m.ctx->submit_and_wait([&](VkCommandBuffer cmd) {
+        detail::barrier_after_everything(cmd);
+        // Stats and apply read these: the "before" and the "after relaxation" lattice alike.
+        const VkBufferCopy region{0, 0, bytes};
+        for (const Buffer* b : {&m.lattice_deformed, &m.relaxed[0], &m.relaxed[1]})
+            vkCmdCopyBuffer(cmd, staging.handle(), b->handle(), 1, &region);
+        detail::barrier_transfer_to_compute(cmd);
+        m.record_apply(cmd);
+        detail::barrier_compute_to_transfer_and_host(cmd);
+    });
+}
+
 void VulkanDeformer::read_stages(StageData& out) {
     Impl& m = *impl_;
     const std::size_t faces = m.binding.faces.face_count();
@@ -143,6 +169,7 @@ void VulkanDeformer::read_stages(StageData& out) {
     m.ctx->submit_and_wait([&](VkCommandBuffer cmd) {
         detail::barrier_after_everything(cmd);
         for (const Read& r : reads) {
+            if (!r.bytes) continue;  // no proxy faces (the lattice model)
             const VkBufferCopy region{r.offset, r.at, r.bytes};
             vkCmdCopyBuffer(cmd, r.buffer, staging.handle(), 1, &region);
         }

@@ -3,6 +3,7 @@
 // apply and normals sets per vertex chunk (rebuilt with the output target), record() and
 // the dispatch shapes.
 #include <algorithm>
+#include <functional>
 #include <cstring>
 #include <string>
 
@@ -47,10 +48,12 @@ void VulkanDeformer::Impl::build_static_sets() {
     const BufferRange drive_bindings[] = {whole(face_values), whole(drive), whole(state)};
     detail::write_set(device, drive_set, p, drive_bindings);
 
-    lattice_set = allocate_set(device, static_pool, *lattice_kernel);
-    const BufferRange lattice_bindings[] = {whole(state), whole(rest_lattice), whole(pivots),
-                                            whole(lattice_deformed)};
-    detail::write_set(device, lattice_set, p, lattice_bindings);
+    if (lattice_kernel) {  // models with a lattice kernel (gpu_models.cpp)
+        lattice_set = allocate_set(device, static_pool, *lattice_kernel);
+        const BufferRange lattice_bindings[] = {whole(state), whole(rest_lattice), whole(pivots),
+                                                whole(lattice_deformed)};
+        detail::write_set(device, lattice_set, p, lattice_bindings);
+    }
 
     const Buffer* ins[3] = {&lattice_deformed, &relaxed[0], &relaxed[1]};
     const Buffer* outs[3] = {&relaxed[0], &relaxed[1], &relaxed[0]};
@@ -299,10 +302,47 @@ void VulkanDeformer::Impl::record_apply(VkCommandBuffer cmd) const {
     }
 }
 
+// Average → drive → lattice → relax; timestamps 1 and 2 between them.
+void VulkanDeformer::Impl::record_simulation(VkCommandBuffer cmd, float dt,
+                                             const std::function<void(std::uint32_t)>& timestamp) const {
+    const std::uint32_t lattice_vertices = std::uint32_t(binding.lattice.vertex_count());
+    const std::uint32_t cells = std::uint32_t(binding.lattice.cell_count());
+    record_average(cmd);
+    detail::barrier_compute_to_compute(cmd);
+    timestamp(1);
+
+    const gpu::DrivePush drive_push{dt, cells};
+    drive_kernel->dispatch(cmd, drive_set, &drive_push, cells);
+    detail::barrier_compute_to_compute(cmd);
+    if (spring_kernel) {  // spring model: even sweep count, ends in lattice_deformed
+        const gpu::RelaxPush spring_push{lattice_vertices};
+        for (int it = 0; it < settings.sheet.spring_iterations; ++it) {
+            if (it > 0) detail::barrier_compute_to_compute(cmd);
+            spring_kernel->dispatch(cmd, spring_sets[it % 2], &spring_push, lattice_vertices);
+        }
+    } else {
+        const gpu::LatticePush lattice_push{lattice_vertices, cells};
+        lattice_kernel->dispatch(cmd, lattice_set, &lattice_push, lattice_vertices);
+    }
+    detail::barrier_compute_to_compute(cmd);
+    timestamp(2);
+
+    const gpu::RelaxPush relax_push{lattice_vertices, 0};
+    if (relax_all_kernel) {
+        const gpu::RelaxPush all{lattice_vertices, std::uint32_t(settings.relax.iterations)};
+        relax_all_kernel->dispatch(cmd, relax_sets[0], &all, relax_all_size);
+    }
+    for (int it = 0; !relax_all_kernel && it < settings.relax.iterations; ++it) {
+        if (it > 0) detail::barrier_compute_to_compute(cmd);
+        const VkDescriptorSet set = relax_sets[it == 0 ? 0 : (it % 2 == 1 ? 1 : 2)];
+        relax_kernel->dispatch(cmd, set, &relax_push, lattice_vertices);
+    }
+}
+
 void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     if (!(std::isfinite(dt) && dt > 0.0f))
         throw Error("VulkanDeformer::record: dt must be > 0 and finite, got " + std::to_string(dt));
-    if (!impl_->fields_ready)
+    if (impl_->simulated && !impl_->fields_ready)
         throw Error(
             "VulkanDeformer::record: no fields yet (call upload_fields or set_device_fields)");
     Impl& m = *impl_;
@@ -310,9 +350,7 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     // This record's stats slot holds nothing until its command buffer has run (and its own
     // reset, copy and set below have executed).
     detail::check(vkResetEvent(m.device, m.stats_events[m.records % 2].get()), "vkResetEvent");
-    const Lattice& l = m.binding.lattice;
-    const std::uint32_t lattice_vertices = std::uint32_t(l.vertex_count());
-    const std::uint32_t cells = std::uint32_t(l.cell_count());
+    const std::uint32_t cells = std::uint32_t(m.binding.lattice.cell_count());
     auto timestamp = [&](std::uint32_t query) {
         if (m.timestamps.get())
             vkCmdWriteTimestamp(cmd, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, m.timestamps.get(),
@@ -321,7 +359,7 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
 
     detail::barrier_after_everything(cmd);
     if (m.timestamps.get()) vkCmdResetQueryPool(cmd, m.timestamps.get(), 0, kTimestampCount);
-    if (m.fields_on_host) {
+    if (m.simulated && m.fields_on_host) {
         const VkDeviceSize bytes = m.field_count() * sizeof(float);
         const VkBufferCopy regions[2] = {{0, 0, bytes},
                                          {m.pyrolysis_offset, m.pyrolysis_offset, bytes}};
@@ -331,35 +369,10 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     detail::barrier_transfer_to_compute(cmd);
     timestamp(0);
 
-    m.record_average(cmd);
-    detail::barrier_compute_to_compute(cmd);
-    timestamp(1);
-
-    const gpu::DrivePush drive_push{dt, cells};
-    m.drive_kernel->dispatch(cmd, m.drive_set, &drive_push, cells);
-    detail::barrier_compute_to_compute(cmd);
-    if (m.spring_kernel) {  // spring model: even sweep count, ends in lattice_deformed
-        const gpu::RelaxPush spring_push{lattice_vertices};
-        for (int it = 0; it < m.settings.sheet.spring_iterations; ++it) {
-            if (it > 0) detail::barrier_compute_to_compute(cmd);
-            m.spring_kernel->dispatch(cmd, m.spring_sets[it % 2], &spring_push, lattice_vertices);
-        }
-    } else {
-        const gpu::LatticePush lattice_push{lattice_vertices, cells};
-        m.lattice_kernel->dispatch(cmd, m.lattice_set, &lattice_push, lattice_vertices);
-    }
-    detail::barrier_compute_to_compute(cmd);
-    timestamp(2);
-
-    const gpu::RelaxPush relax_push{lattice_vertices, 0};
-    if (m.relax_all_kernel) {
-        const gpu::RelaxPush all{lattice_vertices, std::uint32_t(m.settings.relax.iterations)};
-        m.relax_all_kernel->dispatch(cmd, m.relax_sets[0], &all, m.relax_all_size);
-    }
-    for (int it = 0; !m.relax_all_kernel && it < m.settings.relax.iterations; ++it) {
-        if (it > 0) detail::barrier_compute_to_compute(cmd);
-        const VkDescriptorSet set = m.relax_sets[it == 0 ? 0 : (it % 2 == 1 ? 1 : 2)];
-        m.relax_kernel->dispatch(cmd, set, &relax_push, lattice_vertices);
+    if (m.simulated) m.record_simulation(cmd, dt, timestamp);
+    else {  // the caller's lattice (set_lattice) is in lattice_deformed and relaxed[]
+        timestamp(1);
+        timestamp(2);
     }
     detail::barrier_compute_to_compute(cmd);
     const gpu::StatsPush stats_push{std::uint32_t(m.binding.springs.edges.size()), cells};
@@ -401,12 +414,15 @@ VulkanDeformer::DispatchShapes VulkanDeformer::dispatch_shapes() const {
     for (std::size_t b = 0; b < bins.block_count(); ++b)
         longest_block = std::max(longest_block, bins.block_starts[b + 1] - bins.block_starts[b]);
     for (const gpu::AveragePush& p : m.average_pushes) {
+        if (!m.simulated) break;  // the lattice model averages nothing
         d.average.invocations += m.average_kernel->dispatched_invocations(p.block_count * lanes);
         d.average.dispatches += p.block_count > 0;
     }
     const std::uint32_t faces = std::uint32_t(bins.face_count());
-    d.average.invocations += m.average_faces_kernel->dispatched_invocations(faces * lanes);
-    d.average.dispatches += faces > 0;
+    if (m.simulated) {
+        d.average.invocations += m.average_faces_kernel->dispatched_invocations(faces * lanes);
+        d.average.dispatches += faces > 0;
+    }
     // A block with no-data values runs both its passes: vertices, then triangles.
     d.average.serial_max = std::max((bins.max_block_vertices() + lanes - 1) / lanes +
                                         (longest_block + lanes - 1) / lanes,
@@ -414,17 +430,24 @@ VulkanDeformer::DispatchShapes VulkanDeformer::dispatch_shapes() const {
     // Drive (per cell) and lattice (per lattice vertex): no mesh data.
     const std::uint32_t cells = std::uint32_t(m.binding.lattice.cell_count());
     const std::uint32_t lattice_vertices = std::uint32_t(m.binding.lattice.vertex_count());
-    d.deform.invocations = m.drive_kernel->dispatched_invocations(cells) +
-                           m.lattice_kernel->dispatched_invocations(lattice_vertices);
-    d.deform.dispatches = 2;
+    if (m.simulated) {
+        d.deform.invocations =
+            m.drive_kernel->dispatched_invocations(cells) +
+            (m.lattice_kernel ? m.lattice_kernel->dispatched_invocations(lattice_vertices) : 0);
+        d.deform.dispatches = 2;
+    }
     // Relaxation (per lattice vertex, K iterations), then the stats: no mesh data.
     const std::uint32_t edges = std::uint32_t(m.binding.springs.edges.size());
     const std::uint32_t K = std::uint32_t(m.settings.relax.iterations);
     d.relax.invocations =
-        (m.relax_all_kernel ? m.relax_all_kernel->dispatched_invocations(m.relax_all_size)
-                            : K * m.relax_kernel->dispatched_invocations(lattice_vertices)) +
         m.stats_kernel->dispatched_invocations(std::max(edges, cells * std::uint32_t(kTetsPerCell)));
-    d.relax.dispatches = (m.relax_all_kernel ? 1 : K) + 1;
+    d.relax.dispatches = 1;
+    if (m.simulated) {
+        d.relax.invocations +=
+            m.relax_all_kernel ? m.relax_all_kernel->dispatched_invocations(m.relax_all_size)
+                               : K * m.relax_kernel->dispatched_invocations(lattice_vertices);
+        d.relax.dispatches += m.relax_all_kernel ? 1 : K;
+    }
     // Apply: one invocation per vertex.
     for (const gpu::ApplyPush& p : m.apply_pushes) {
         d.apply.invocations += m.apply_kernel->dispatched_invocations(p.vertex_count);
