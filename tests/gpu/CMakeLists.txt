@@ -23,11 +23,15 @@ add_test(NAME gpu_stage_hash_independent_of_driver_threads
                  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_thread_counts.cmake)
 set_tests_properties(gpu_stage_hash_independent_of_driver_threads PROPERTIES LABELS gpu TIMEOUT 120)
 
-# The backend's host tables, checked without a device (label core: runs everywhere).
-add_executable(simffd_gpu_tables_tests test_gpu_tables.cpp)
-target_link_libraries(simffd_gpu_tables_tests PRIVATE simffd::vulkan GTest::gtest_main)
-target_include_directories(simffd_gpu_tables_tests PRIVATE
-    ${PROJECT_SOURCE_DIR}/src/simffd/vulkan ${PROJECT_SOURCE_DIR}/shaders)
-target_compile_options(simffd_gpu_tables_tests PRIVATE -Wall -Wextra)
-gtest_discover_tests(simffd_gpu_tables_tests TEST_PREFIX "core." DISCOVERY_TIMEOUT 60
-                     PROPERTIES LABELS core TIMEOUT 60)
+# The backend's host tables, checked without a device (label core: runs everywhere). They
+# are internal: only a static simffd_vulkan lets a test link them.
+get_target_property(simffd_vulkan_type simffd_vulkan TYPE)
+if(simffd_vulkan_type STREQUAL "STATIC_LIBRARY")
+    add_executable(simffd_gpu_tables_tests test_gpu_tables.cpp)
+    target_link_libraries(simffd_gpu_tables_tests PRIVATE simffd::vulkan GTest::gtest_main)
+    target_include_directories(simffd_gpu_tables_tests PRIVATE
+        ${PROJECT_SOURCE_DIR}/src/simffd/vulkan ${PROJECT_SOURCE_DIR}/shaders)
+    target_compile_options(simffd_gpu_tables_tests PRIVATE -Wall -Wextra)
+    gtest_discover_tests(simffd_gpu_tables_tests TEST_PREFIX "core." DISCOVERY_TIMEOUT 60
+                         PROPERTIES LABELS core TIMEOUT 60)
+endif()

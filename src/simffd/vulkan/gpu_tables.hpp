@@ -1,7 +1,7 @@
 // The host side of the tables the kernels read, built from a Binding (the same tables the
 // CPU reference gathers over) in the GPU's layouts: vec4 for vec3 (std430 pads vec3 to 16
 // bytes), uint for bytes. Needs no device: tests/gpu/test_gpu_tables.cpp checks them on
-// the CPU. Internal to simffd::vulkan.
+// the CPU. Internal to simffd::vulkan (not exported from a shared build).
 #pragma once
 
 #include <cstdint>
@@ -10,7 +10,6 @@
 #include <glm/glm.hpp>
 
 #include <simffd/deformer.hpp>
-#include <simffd/vulkan_export.hpp>
 
 #include "layout.hpp"
 
@@ -28,13 +27,13 @@ struct GpuTables {
 
 // The rest mesh as the CPU reference keeps it (CpuDeformer copies the view and computes
 // area-weighted normals when it has none), so both backends bind the same data.
-SIMFFD_VULKAN_API Mesh copy_rest_mesh(const MeshView& view);
+Mesh copy_rest_mesh(const MeshView& view);
 
 // The parameter block: the lattice and transforms, then the model's own part (gpu_models).
-SIMFFD_VULKAN_API gpu::GpuParams make_params(const Binding& binding, const DeformerSettings& settings);
+gpu::GpuParams make_params(const Binding& binding, const DeformerSettings& settings);
 
 // Every table above; `rest` is copy_rest_mesh of the mesh `binding` was made from.
-SIMFFD_VULKAN_API GpuTables build_gpu_tables(const Binding& binding, const Mesh& rest,
-                                             const DeformerSettings& settings);
+GpuTables build_gpu_tables(const Binding& binding, const Mesh& rest,
+                           const DeformerSettings& settings);
 
 }  // namespace simffd::vk::detail
