@@ -71,7 +71,8 @@ SIMFFD_API Binding make_binding(const MeshView& mesh, const DeformerSettings& se
 // not overlap any other access.
 struct StageData {
     std::vector<glm::vec4> face_values;     // per proxy face: (T, dP/dt, area, 0)
-    std::vector<glm::vec2> drive;           // per cell: match (D_x pair, D_y pair); sheet (D, 0)
+    std::vector<glm::vec2> drive;           // per cell: match (D_x pair, D_y pair); sheet (D, 0);
+                                            // lattice: 0 (no drive, no state, no faces)
     std::vector<glm::vec2> state;           // per cell: accumulated bend θ / fold A, same layout
     std::vector<glm::vec3> lattice_deformed;  // before relaxation
     std::vector<glm::vec3> lattice_relaxed;   // after relaxation
