@@ -5,17 +5,25 @@
 
 #include <simffd/detail/shared_math.hpp>
 #include <simffd/error.hpp>
+#include <simffd/models.hpp>
 #include <simffd/tets.hpp>
 
 namespace simffd {
 
 void validate_settings(const DeformerSettings& s) {
-    if (s.model != Model::match && s.model != Model::sheet) throw Error("unknown model");
+    model_definition(s.model);  // throws for a value that is no model
     if (s.normals != NormalMode::smooth && s.normals != NormalMode::tet)
         throw Error("unknown normal mode");
     validate_match_params(s.match);
     validate_sheet_params(s.sheet);
     validate_relax_params(s.relax);
+    for (int a = 0; a < 3; ++a)
+        if (s.lattice_cells[a] < 1 || s.lattice_cells[a] > kMaxCellsPerAxis)
+            throw Error("lattice_cells must be within 1.." + std::to_string(kMaxCellsPerAxis) +
+                        " per axis, got " + std::to_string(s.lattice_cells[a]) + " on axis " +
+                        std::to_string(a));
+    if (std::size_t(s.lattice_cells.x) * s.lattice_cells.y * s.lattice_cells.z > kMaxCells)
+        throw Error("lattice_cells: at most 2^20 cells");
     if (!(s.padding >= 0.0f && s.padding <= 10.0f))
         throw Error("padding must be within 0..10, got " + std::to_string(s.padding));
     for (int c = 0; c < 4; ++c)
@@ -31,21 +39,15 @@ void validate_settings(const DeformerSettings& s) {
 Binding make_binding(const MeshView& mesh, const DeformerSettings& s) {
     validate_mesh(mesh);
     validate_settings(s);
+    const ModelDefinition& model = model_definition(s.model);
     Binding b;
     b.model = s.model;
-    const glm::ivec3 cells = s.model == Model::match ? glm::ivec3(1, 1, s.match.cells)
-                                                     : glm::ivec3(s.sheet.cells_x, s.sheet.cells_y, 1);
-    if (s.explicit_frame)
-        b.lattice = fit_lattice(mesh, s.frame, cells, s.padding);
-    else if (s.model == Model::match)
-        b.lattice = fit_match_lattice(mesh, cells.z, s.padding);
-    else
-        b.lattice = fit_sheet_lattice(mesh, cells.x, cells.y, s.padding);
+    b.lattice = s.explicit_frame ? fit_lattice(mesh, s.frame, model.cells(s), s.padding)
+                                 : model.fit(mesh, s);
     b.rest_lattice = b.lattice.rest_vertices();
     b.faces = bin_triangles(mesh, b.lattice, s.model);
     b.springs = build_springs(b.lattice);
-    b.pinned = s.model == Model::match ? match_pinned(b.lattice, s.match.anchor)
-                                       : std::vector<std::uint8_t>(b.lattice.vertex_count(), 0);
+    b.pinned = model.pinned(b.lattice, s);
     if (s.normals == NormalMode::smooth) b.corners = build_vertex_corners(mesh);
     return b;
 }
@@ -102,45 +104,48 @@ void CpuDeformer::apply_stage() {
                        stages_.normals, settings_.threads);
 }
 
+void CpuDeformer::set_lattice(std::span<const glm::vec3> deformed) {
+    const ModelDefinition& model = model_definition(binding_.model);
+    if (model.simulated)
+        throw Error(std::string("set_lattice: the ") + model.name +
+                    " model makes its own lattice; only Model::lattice takes the caller's");
+    validate_lattice_points(binding_.lattice, deformed);
+    stages_.lattice_deformed.assign(deformed.begin(), deformed.end());
+    stages_.lattice_relaxed = stages_.lattice_deformed;
+    apply_stage();
+}
+
 void CpuDeformer::step(const FieldsView& fields, float dt) {
     if (!(std::isfinite(dt) && dt > 0.0f))
         throw Error("step: dt must be > 0 and finite, got " + std::to_string(dt));
     const MeshView mesh = rest_.view();
     const Lattice& lattice = binding_.lattice;
 
-    // 1. Per-face averaging.
-    average_faces(binding_.faces, mesh, fields, stages_.face_values, settings_.threads);
+    const ModelDefinition& model = model_definition(binding_.model);
+    if (model.simulated) {
+        // 1. Per-face averaging.
+        average_faces(binding_.faces, mesh, fields, stages_.face_values, settings_.threads);
 
-    // 2. Per-cell drive and accumulation.
-    const bool is_match = binding_.model == Model::match;
-    const float limit = is_match ? settings_.match.max_angle : settings_.sheet.max_fold;
-    const bool instantaneous = is_match ? settings_.match.instantaneous : settings_.sheet.instantaneous;
-    if (is_match)
-        match_drive(lattice, stages_.face_values, settings_.match, stages_.drive);
-    else
-        sheet_drive(lattice, stages_.face_values, settings_.sheet, stages_.drive);
-    const glm::vec2 bend_limits = is_match ? match_bend_limits(lattice, settings_.match) : glm::vec2(0.0f);
-    for (std::size_t c = 0; c < stages_.state.size(); ++c) {
-        for (int a = 0; a < 2; ++a)
-            stages_.state[c][a] = shared::simffd_accumulate(stages_.state[c][a], stages_.drive[c][a],
-                                                            dt, limit, instantaneous);
-        stages_.state[c] = shared::simffd_limit_bend(stages_.state[c], bend_limits);
-    }
+        // 2. Per-cell drive and accumulation.
+        model.drive(lattice, stages_.face_values, settings_, stages_.drive);
+        const Accumulation acc = model.accumulation(lattice, settings_);
+        for (std::size_t c = 0; c < stages_.state.size(); ++c) {
+            for (int a = 0; a < 2; ++a)
+                stages_.state[c][a] = shared::simffd_accumulate(
+                    stages_.state[c][a], stages_.drive[c][a], dt, acc.limit, acc.instantaneous);
+            stages_.state[c] = shared::simffd_limit_bend(stages_.state[c], acc.bend_limits);
+        }
 
-    // 3. Lattice deformation, from the rest lattice and the accumulated state.
-    if (is_match)
-        match_lattice(lattice, stages_.state, settings_.match.anchor, stages_.lattice_deformed);
-    else if (settings_.sheet.method == SheetMethod::springs)  // warm start: the previous step
-        sheet_springs(lattice, binding_.springs, stages_.state, settings_.sheet,
-                      stages_.lattice_deformed, settings_.threads);
-    else
-        sheet_lattice(lattice, stages_.state, settings_.sheet, stages_.lattice_deformed,
-                      settings_.threads);
+        // 3. Lattice deformation, from the rest lattice and the accumulated state.
+        model.deform(binding_, stages_.state, settings_, stages_.lattice_deformed);
+    }  // else: the caller's lattice (set_lattice) is in lattice_deformed already
 
     // 4. Strain-limiting relaxation.
     stats_.max_stretch_before = max_stretch(binding_.springs, stages_.lattice_deformed);
     stages_.lattice_relaxed = stages_.lattice_deformed;
-    relax(binding_.springs, binding_.pinned, stages_.lattice_relaxed, settings_.relax, settings_.threads);
+    if (model.simulated)  // the caller's lattice is applied as given
+        relax(binding_.springs, binding_.pinned, stages_.lattice_relaxed, settings_.relax,
+              settings_.threads);
     stats_.max_stretch_after = max_stretch(binding_.springs, stages_.lattice_relaxed);
     stats_.inverted_tets = count_inverted_tets(lattice, stages_.lattice_relaxed);
 
