@@ -54,7 +54,7 @@ void apply_cpu(benchmark::State& state) {
     set_counters(state, double(mesh.positions.size()), apply_bytes(mesh.positions.size()));
 }
 
-// apply_bound/cpu/<V>/threads:<T>: the alternative of DESIGN §2, cell/tet/weights bound
+// apply_bound/cpu/<V>/threads:<T>: the alternative of docs/design.md §2, cell/tet/weights bound
 // once per mesh; reads 32 bytes of binding per vertex on top (counted).
 void apply_bound_cpu(benchmark::State& state) {
     const Mesh& mesh = matchstick(state.range(0));

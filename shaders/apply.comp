@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// The apply stage (DESIGN §2): one invocation per mesh vertex of one chunk. The cell and
+// The apply stage (docs/design.md §2): one invocation per mesh vertex of one chunk. The cell and
 // tet come from the rest position (simffd_pick_tet, as the CPU apply_deformation), the
 // deformed position is Σ λ_a·L'[corner_a], the normal normalize(cof(F)·n); both then go
 // through object_to_world and are written as 3 floats each at the caller's stride,

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Per-face averaging (DESIGN §3), level 1: one workgroup of SIMFFD_AVERAGE_LANES
+// Per-face averaging (docs/design.md §3), level 1: one workgroup of SIMFFD_AVERAGE_LANES
 // invocations per block of the face-sorted bin table (at most SIMFFD_AVERAGE_BLOCK entries
 // of one face, simffd::FaceBins). Per-vertex fields: lane i sums w_v·x_v over the block's
 // vertices i, i + LANES, ... (at most 3·BLOCK / LANES), then a fixed pairwise tree in

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Per-face averaging (DESIGN §3), level 2: one workgroup of SIMFFD_AVERAGE_LANES
+// Per-face averaging (docs/design.md §3), level 2: one workgroup of SIMFFD_AVERAGE_LANES
 // invocations per proxy face reduces the face's block sums (average.comp) in the fixed
 // order of simffd::FaceBins: lane i sums blocks i, i + LANES, ... in order, the pairwise
 // tree adds the lanes, lane 0 writes the mean x_r + Σ / Σ A about the face's reference

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Per-cell drive D and its accumulation into the bend/fold state (DESIGN §4, §5): one
+// Per-cell drive D and its accumulation into the bend/fold state (docs/design.md §4, §5): one
 // invocation per cell. The face layout is the model's (params.model_layout): two pairs per
 // cell (the match: (+x,−x), (+y,−y)) or one (the sheet: (top, bottom) in .x). The same
 // shared formulas as match_drive/sheet_drive.

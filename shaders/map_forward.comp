@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// The forward map (DESIGN §8): arbitrary rest points → world, one invocation per point of
+// The forward map (docs/design.md §8): arbitrary rest points → world, one invocation per point of
 // one chunk. The apply kernel's position math (simffd_locate_rest, Σ λ_a·L'[corner_a], then
 // object_to_world), without normals; points are 3 tightly packed floats in and out.
 #include "simffd_kernel.glsl"

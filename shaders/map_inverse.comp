@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// The inverse map (DESIGN §8): world points → rest, one invocation per point of one chunk,
+// The inverse map (docs/design.md §8): world points → rest, one invocation per point of one chunk,
 // through simffd::InverseMap's tables uploaded unchanged. The same search as
 // InverseMap::locate (src/simffd/inverse.cpp): the point's grid cell, then rings of cells
 // around it until one lists a tet; best candidate by simffd_better_candidate (largest

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// The bent match lattice (DESIGN §4): one invocation per lattice vertex. Each composes the
+// The bent match lattice (docs/design.md §4): one invocation per lattice vertex. Each composes the
 // chain of per-cell rotations from the anchor slice out to its own slice, in the same
 // order as the CPU match_lattice (M_s = M_{s∓1} ∘ T_k), so both round alike; a 1×1×N
 // lattice is small, so repeating the O(N) chain per vertex costs nothing worth a pass.

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Smooth normals (DESIGN §2): one invocation per mesh vertex of one chunk, after apply.comp
+// Smooth normals (docs/design.md §2): one invocation per mesh vertex of one chunk, after apply.comp
 // wrote every vertex's world position. The vertex's corner terms are summed in the table's
 // order (simffd::smooth_normals does the same on the CPU), normalized, and written at the
 // caller's stride; where the sum vanishes, the rest normal mapped by normal_to_world.

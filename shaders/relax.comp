@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Strain-limiting Jacobi (DESIGN §6), in → out (two buffers, never in place): one
+// Strain-limiting Jacobi (docs/design.md §6), in → out (two buffers, never in place): one
 // invocation per lattice vertex gathers its springs in adjacency order, like the CPU
 // relax_iteration.
 //

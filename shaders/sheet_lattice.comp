@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Sheet lattice deformation accumulation (DESIGN §5, issue 13.1): one invocation per lattice
+// Sheet lattice deformation accumulation (docs/design.md §5, issue 13.1): one invocation per lattice
 // vertex gathers the fold displacement of the cells within reach in ascending cell order,
 // from the rest lattice and the accumulated folds (never incremental), like the CPU
 // sheet_lattice. sheet_policy.w & 15 is the fold mode (SIMFFD_FOLD_*), sheet_shape.w the
@@ -55,7 +55,7 @@ void main() {
         deformed[v] = vec4(general_fold(r, n, h), 0.0);
         return;
     }
-    // Literal eq. 4–6 with an axis-aligned policy (DESIGN §5), unchanged:
+    // Literal eq. 4–6 with an axis-aligned policy (docs/design.md §5), unchanged:
     // Only cells within the window's reach across their fold axis can contribute: axis-x
     // cells of rows near the vertex, axis-y cells of columns near it. The range is a
     // superset (one extra cell each side covers rounding); the window itself still decides,

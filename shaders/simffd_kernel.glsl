@@ -30,7 +30,7 @@ uint simffd_lattice_vertex(ivec3 v) {
 // Where a rest point sits in the lattice, as simffd::locate_point: the clamped cell
 // (simffd_cell_of), its tet from the clamped local coordinates (simffd_pick_tet), the
 // tet's 4 lattice vertex indices and the weights at the unclamped coordinates (affine
-// extrapolation outside the lattice, DESIGN §2). Used by apply.comp and map_forward.comp.
+// extrapolation outside the lattice, docs/design.md §2). Used by apply.comp and map_forward.comp.
 struct SimffdRestLocation {
     TetPick pick;
     uvec4 vertices;

@@ -1,5 +1,5 @@
 // simffd_shared.glsl — math shared verbatim by the CPU reference (C++ with GLM) and the
-// compute shaders (GLSL), so the two backends cannot drift apart. DESIGN.md §2, §4, §5.
+// compute shaders (GLSL), so the two backends cannot drift apart. docs/design.md §2, §4, §5.
 //
 // Rules for this file: plain functions, values in and a value out (no references, no
 // `out` parameters, no arrays), only names that GLSL and GLM spell the same way.
@@ -20,11 +20,11 @@
 
 const float SIMFFD_PI = 3.14159265358979f;
 
-// Window shapes for the sheet fold falloff (DESIGN §5).
+// Window shapes for the sheet fold falloff (docs/design.md §5).
 const int SIMFFD_WINDOW_COSINE = 0;
 const int SIMFFD_WINDOW_GAUSSIAN = 1;
 
-// Fold-axis policies for the sheet (DESIGN §5).
+// Fold-axis policies for the sheet (docs/design.md §5).
 const int SIMFFD_AXIS_ALTERNATE = 0;
 const int SIMFFD_AXIS_X = 1;
 const int SIMFFD_AXIS_Y = 2;
@@ -50,7 +50,7 @@ SIMFFD_FN bool simffd_is_finite(float x) {
     return (floatBitsToUint(x) & 0x7f800000u) != 0x7f800000u;
 }
 
-// Grid coordinates of a rest point (DESIGN §2): per axis a, ((p − o)·e_a) · (1/h_a), the dot
+// Grid coordinates of a rest point (docs/design.md §2): per axis a, ((p − o)·e_a) · (1/h_a), the dot
 // summed x, y, z in that order. `axis_a` holds e_a in xyz and 1/h_a in w (computed once on
 // the host as 1.0f / h_a). Every backend and kernel locates points through this one
 // function with the same operations and rounding, so a vertex exactly on a lattice plane
@@ -66,7 +66,7 @@ SIMFFD_FN vec3 simffd_to_grid(vec3 p, vec3 origin, vec4 axis_x, vec4 axis_y, vec
 // Tetrahedron and barycentrics of the cell-local point `local` (each in [0,1] inside the
 // cell) for a cell of the given parity (i+j+k)&1. The tet is chosen from the clamped
 // coordinates and the weights are evaluated at the unclamped ones: affine extrapolation
-// for points outside the lattice (DESIGN §2). Odd cells are even cells mirrored in x.
+// for points outside the lattice (docs/design.md §2). Odd cells are even cells mirrored in x.
 SIMFFD_FN TetPick simffd_pick_tet(vec3 local, int parity) {
     float u = local.x;
     if (parity != 0) u = 1.0f - u;
@@ -139,7 +139,7 @@ SIMFFD_FN vec3 simffd_cofactor_times(mat3 m, vec3 n) {
     return cross(m[1], m[2]) * n.x + cross(m[2], m[0]) * n.y + cross(m[0], m[1]) * n.z;
 }
 
-// Deformed normal of a tet with rest edges D and deformed edges Dd (DESIGN §2):
+// Deformed normal of a tet with rest edges D and deformed edges Dd (docs/design.md §2):
 // cof(F)·n with F = Dd·D⁻¹, using cof(F) = cof(Dd)·cof(D⁻¹) = cof(Dd)·Dᵀ / det(D).
 // The result is normalized; a zero vector is returned for a degenerate deformed tet.
 SIMFFD_FN vec3 simffd_deform_normal(mat3 rest_edges, mat3 deformed_edges, vec3 n) {
@@ -150,7 +150,7 @@ SIMFFD_FN vec3 simffd_deform_normal(mat3 rest_edges, mat3 deformed_edges, vec3 n
     return len2 > 0.0f ? m * inversesqrt(len2) : vec3(0.0f);
 }
 
-// Smooth normals (DESIGN §2): one corner's term of a vertex's normal, the cross product of
+// Smooth normals (docs/design.md §2): one corner's term of a vertex's normal, the cross product of
 // the corner's two edges (p_next − p, p_prev − p): twice its triangle's area times the
 // triangle's unit normal, so summing the terms weights triangles by area. Written out, with
 // no contraction, so every backend computes the same bits from the same positions.
@@ -184,7 +184,7 @@ SIMFFD_FN mat3 simffd_rotation(vec3 omega) {
         vec3(t * k.x * k.z + s * k.y, t * k.y * k.z - s * k.x, t * k.z * k.z + c));
 }
 
-// Per-face averaging (DESIGN §3): `sum` = (Σ area·T, Σ area·dP/dt, Σ area) over the face's
+// Per-face averaging (docs/design.md §3): `sum` = (Σ area·T, Σ area·dP/dt, Σ area) over the face's
 // triangles in CSR order. A triangle with a non-finite value is "no data" and left out.
 SIMFFD_FN vec3 simffd_face_accumulate(vec3 sum, float area, float t, float p) {
     if (!simffd_is_finite(t) || !simffd_is_finite(p)) return sum;
@@ -263,7 +263,7 @@ SIMFFD_FN int simffd_fold_axis(int i, int j, int policy, uint seed) {
     return (i + j) & 1;
 }
 
-// One sheet cell's contribution to a lattice vertex (DESIGN §5, eq. 4–6): `d` = r_j − c_i,
+// One sheet cell's contribution to a lattice vertex (docs/design.md §5, eq. 4–6): `d` = r_j − c_i,
 // `u` the fold axis, `v` the in-plane axis across it, `n` = e_z, `h_v` the cell size along
 // v, `fold` the accumulated A_i. Zero outside the window.
 // It is split in two so that a caller may evaluate the window once per distinct b̃ (the CPU
@@ -393,7 +393,7 @@ SIMFFD_FN vec4 simffd_spring_target_correction(vec3 x_v, vec3 x_u, float target)
     return vec4(d * ((len - target) / len * 0.5f), 1.0f);
 }
 
-// Strain limiting (DESIGN §6): the move of vertex x_v that brings its spring to x_u back to
+// Strain limiting (docs/design.md §6): the move of vertex x_v that brings its spring to x_u back to
 // (1+τ)·L0, as (move, 1) when the spring is over-stretched, else (0, 0). The move is half
 // the excess, or all of it when the other end is pinned.
 SIMFFD_FN vec4 simffd_spring_correction(vec3 x_v, vec3 x_u, float rest_length, float tau,
@@ -414,7 +414,7 @@ SIMFFD_FN vec3 simffd_relaxed_position(vec3 x_v, vec4 corrections, float omega) 
     return corrections.w > 0.0f ? x_v + vec3(corrections) * (omega / corrections.w) : x_v;
 }
 
-// The inverse map's point location (DESIGN §8), shared by simffd::InverseMap and the
+// The inverse map's point location (docs/design.md §8), shared by simffd::InverseMap and the
 // Vulkan query kernel. Barycentric coordinates of object-space point `p` in a deformed
 // tetrahedron given by its corner 0 and the inverse of its edge matrix (D')⁻¹.
 SIMFFD_FN vec4 simffd_barycentric(mat3 inverse_edges, vec3 x0, vec3 p) {

@@ -14,7 +14,7 @@ const int SIMFFD_SPEC_WORKGROUP_SIZE = 0;
 // Binding of the parameter block (a uniform buffer) in every kernel that reads it.
 const int SIMFFD_BINDING_PARAMS = 0;
 
-// average.comp — level 1 of the per-face averaging (DESIGN §3): one workgroup of
+// average.comp — level 1 of the per-face averaging (docs/design.md §3): one workgroup of
 // SIMFFD_AVERAGE_LANES invocations per block of the bin table (simffd::FaceBins), one
 // chunk of the bin tables per dispatch.
 const int SIMFFD_AVERAGE_BLOCK_STARTS = 1;  // uint[blocks + 1]: first entry of each block
@@ -43,7 +43,7 @@ const int SIMFFD_AVERAGE_FACES_FACE_REFS = 6;      // uvec2 per face
 const uint SIMFFD_AVERAGE_LANES = 64u;
 const uint SIMFFD_AVERAGE_BLOCK = 256u;
 
-// drive.comp — per cell D and the accumulated state (DESIGN §4, §5).
+// drive.comp — per cell D and the accumulated state (docs/design.md §4, §5).
 const int SIMFFD_DRIVE_FACE_VALUES = 1;     // vec4 per face
 const int SIMFFD_DRIVE_DRIVE = 2;           // vec2 per cell
 const int SIMFFD_DRIVE_STATE = 3;           // vec2 per cell, read and written
@@ -54,7 +54,7 @@ const int SIMFFD_LATTICE_REST = 2;          // vec4 per lattice vertex
 const int SIMFFD_LATTICE_PIVOTS = 3;        // vec4 per cell: sheet cell centre / match pivot
 const int SIMFFD_LATTICE_DEFORMED = 4;      // vec4 per lattice vertex, written
 
-// relax.comp — Jacobi iterations, in → out (DESIGN §6): one per dispatch, or all K in one
+// relax.comp — Jacobi iterations, in → out (docs/design.md §6): one per dispatch, or all K in one
 // workgroup for a small lattice.
 const int SIMFFD_RELAX_OFFSETS = 1;         // uint[lattice vertices + 1]
 const int SIMFFD_RELAX_NEIGHBOURS = 2;      // uint
@@ -85,7 +85,7 @@ const int SIMFFD_STAT_MAX_STRETCH_AFTER = 1;
 const int SIMFFD_STAT_INVERTED_TETS = 2;
 const int SIMFFD_STAT_COUNT = 4;
 
-// apply.comp — per mesh vertex, one chunk of vertices per dispatch (DESIGN §2).
+// apply.comp — per mesh vertex, one chunk of vertices per dispatch (docs/design.md §2).
 const int SIMFFD_APPLY_REST_LATTICE = 1;    // vec4 per lattice vertex
 const int SIMFFD_APPLY_LATTICE = 2;         // vec4 per lattice vertex: the relaxed lattice
 const int SIMFFD_APPLY_REST_VERTICES = 3;   // float[6] per vertex: position, normal; chunk
@@ -100,12 +100,12 @@ const int SIMFFD_NORMALS_POSITIONS = 3;     // float[3] per vertex (all), world 
 const int SIMFFD_NORMALS_REST_VERTICES = 4; // float[6] per vertex: position, normal; chunk
 const int SIMFFD_NORMALS_OUTPUT = 5;        // float words of the output buffer, chunk
 
-// map_forward.comp — arbitrary rest points → world (DESIGN §8), one chunk per dispatch.
+// map_forward.comp — arbitrary rest points → world (docs/design.md §8), one chunk per dispatch.
 const int SIMFFD_FORWARD_LATTICE = 1;       // vec4 per lattice vertex: the relaxed lattice
 const int SIMFFD_FORWARD_POINTS = 2;        // float[3] per point: rest positions, chunk
 const int SIMFFD_FORWARD_OUTPUT = 3;        // float[3] per point: world positions, chunk
 
-// map_inverse.comp — world points → rest through simffd::InverseMap's tables (DESIGN §8),
+// map_inverse.comp — world points → rest through simffd::InverseMap's tables (docs/design.md §8),
 // uploaded unchanged (InverseMapTables), one chunk of points per dispatch.
 const int SIMFFD_INVERSE_GRID = 1;          // InverseGrid
 const int SIMFFD_INVERSE_TET_GEOMETRY = 2;  // vec4[4] per tet: x0, (D')⁻¹ columns 0, 1, 2

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// Step statistics (DESIGN §6, §2): the worst spring stretch L/L0 before and after
+// Step statistics (docs/design.md §6, §2): the worst spring stretch L/L0 before and after
 // relaxation, and the number of tets of the relaxed lattice with non-positive volume.
 // Invocation i handles spring i and tet i (5 per cell, cell-major). Both reductions are
 // order-independent (max of non-negative floats compared as uints, an integer count), so

@@ -23,7 +23,7 @@ Scene builtin_scene(const std::string& name) {
         s.model = Model::match;
         // Library defaults for the match (alpha, beta, thresholds); the relaxation gets
         // enough iterations to end within 2% of (1+τ) on thick user meshes too (a duck-shaped
-        // mesh needs ~500; the 84-vertex lattice relaxes in one dispatch, DESIGN §6).
+        // mesh needs ~500; the 84-vertex lattice relaxes in one dispatch, docs/design.md §6).
         s.deformer.relax.iterations = 512;
         s.camera.margin = 1.2f;
         s.camera.target_offset = {0.0f, 0.0f, 0.3f};

@@ -1,4 +1,4 @@
-// The built-in burning simulation: a user of simffd, not part of it (DESIGN §8).
+// The built-in burning simulation: a user of simffd, not part of it (docs/design.md §8).
 //
 // A deliberately small, deterministic surface model, enough to drive the paper's two
 // examples (Melek & Keyser, §4–§6):

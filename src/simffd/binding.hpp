@@ -1,5 +1,5 @@
 // What is built once per mesh (the OpenSubdiv "Far" part): the triangle → proxy-face bins
-// of DESIGN §3 as a CSR table, and the lattice's springs with a per-vertex adjacency (§6).
+// of docs/design.md §3 as a CSR table, and the lattice's springs with a per-vertex adjacency (§6).
 // Both backends consume these tables unchanged.
 #pragma once
 
@@ -15,7 +15,7 @@
 
 namespace simffd {
 
-// match and sheet are driven by the fields (DESIGN §4, §5); lattice is the plain FFD of
+// match and sheet are driven by the fields (docs/design.md §4, §5); lattice is the plain FFD of
 // every DCC tool: the caller sets the deformed lattice (Deformer::set_lattice), no fields.
 // Each model is defined once (simffd/models.hpp).
 enum class Model { match, sheet, lattice };
@@ -26,7 +26,7 @@ enum MatchSide : int { kPlusX = 0, kMinusX = 1, kPlusY = 2, kMinusY = 3 };
 enum SheetSide : int { kTop = 0, kBottom = 1 };
 SIMFFD_API std::size_t proxy_face_count(const Lattice& lattice, Model model);
 
-// The fixed reduction order of the per-face averaging (DESIGN §3), the same on both
+// The fixed reduction order of the per-face averaging (docs/design.md §3), the same on both
 // backends: the face-sorted entry table is cut into blocks at every face boundary and at
 // every multiple of kAverageBlock entries, so a block holds at most kAverageBlock entries
 // of one face. A block is summed by kAverageLanes lanes (lane i takes entries
@@ -91,7 +91,7 @@ struct SIMFFD_API FaceBins {
 SIMFFD_API void build_average_blocks(FaceBins& bins);
 
 // Assign every triangle once to a proxy face (cylindrical map for the match, orthogonal for
-// the sheet; end caps and rims left out), DESIGN §3. The mesh must be valid.
+// the sheet; end caps and rims left out), docs/design.md §3. The mesh must be valid.
 SIMFFD_API FaceBins bin_triangles(const MeshView& mesh, const Lattice& lattice, Model model);
 
 // The unique edges of the lattice's tetrahedra, with rest lengths, and for every lattice

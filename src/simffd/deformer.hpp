@@ -1,4 +1,4 @@
-// One step of simulation-guided FFD (DESIGN §7) behind one interface, so a caller swaps the
+// One step of simulation-guided FFD (docs/design.md §7) behind one interface, so a caller swaps the
 // CPU reference and the Vulkan backend without changing code (OpenSubdiv's evaluators).
 #pragma once
 
@@ -37,7 +37,7 @@ struct DeformerSettings {
     float padding = 0.01f;           // lattice padding, fraction of the largest extent
     bool explicit_frame = false;     // fit in `frame` (resolution from the model's params)
     Frame frame;
-    glm::mat4 object_to_world{1.0f}; // applied on top of the deformation (DESIGN §1)
+    glm::mat4 object_to_world{1.0f}; // applied on top of the deformation (docs/design.md §1)
     NormalMode normals = NormalMode::smooth;  // how output normals are made (normals.hpp)
     int threads = 0;                 // CPU threads, 0 = hardware concurrency
 };
@@ -65,7 +65,7 @@ struct Binding {
 // Validates mesh and settings, fits the lattice, bins triangles, builds springs.
 SIMFFD_API Binding make_binding(const MeshView& mesh, const DeformerSettings& settings);
 
-// Every stage's output of the latest step (DESIGN §7), in the same layout for both backends.
+// Every stage's output of the latest step (docs/design.md §7), in the same layout for both backends.
 //
 // Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
 // not overlap any other access.
@@ -84,7 +84,7 @@ struct StageData {
 // not overlap any other access.
 struct StepStats {
     float max_stretch_before = 1.0f;  // worst spring L/L0 before relaxation
-    float max_stretch_after = 1.0f;   // ... and after (DESIGN §6: reported every step)
+    float max_stretch_after = 1.0f;   // ... and after (docs/design.md §6: reported every step)
     std::size_t inverted_tets = 0;    // tets of the relaxed lattice with det F <= 0
 };
 
@@ -126,7 +126,7 @@ public:
     //   draw(deformer.stages().positions, deformer.stages().normals);
     //
     // Interpolation is simffd's own: piecewise linear over the 5 tetrahedra of each cell
-    // (DESIGN §2), not Blender's B-spline / trilinear weights; a finer lattice follows a
+    // (docs/design.md §2), not Blender's B-spline / trilinear weights; a finer lattice follows a
     // smooth deformation more closely.
     virtual void set_lattice(std::span<const glm::vec3> deformed) = 0;
 };

@@ -1,4 +1,4 @@
-// Simulation values in, proxy-face values out: the per-face averaging stage (DESIGN §3).
+// Simulation values in, proxy-face values out: the per-face averaging stage (docs/design.md §3).
 #pragma once
 
 #include <cstddef>

@@ -1,4 +1,4 @@
-// Coupling back to the simulation (DESIGN §8): the map between rest space and the world
+// Coupling back to the simulation (docs/design.md §8): the map between rest space and the world
 // both ways, for arbitrary query points (a simulator's particles, grid cells, probes).
 #pragma once
 

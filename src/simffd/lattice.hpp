@@ -1,4 +1,4 @@
-// The proxy lattice (DESIGN §1): a frame, extents and a resolution in cells, and fitting one
+// The proxy lattice (docs/design.md §1): a frame, extents and a resolution in cells, and fitting one
 // to a mesh in rest space.
 #pragma once
 

@@ -114,7 +114,7 @@ namespace {
 
 constexpr float kEndCapCos = 0.906307787f;  // cos 25°: match end caps are not mapped
 
-// Cylindrical map (DESIGN §3): the side of the cross-section the centroid lies towards.
+// Cylindrical map (docs/design.md §3): the side of the cross-section the centroid lies towards.
 long match_face_of_triangle(const Lattice& l, glm::vec3 centroid, glm::vec3 unit_normal) {
     glm::vec3 grid = l.to_grid(centroid);
     float nz = glm::dot(unit_normal, l.frame.z);

@@ -1,4 +1,4 @@
-// Match bending (paper §4, eq. 1–3; DESIGN §4): per-cell drive from opposing faces, an
+// Match bending (paper §4, eq. 1–3; docs/design.md §4): per-cell drive from opposing faces, an
 // accumulated bend per cell, and the kinematic chain that builds the bent 1×1×N lattice.
 #pragma once
 
@@ -49,7 +49,7 @@ SIMFFD_API glm::vec3 match_rotation_vector(const Lattice& lattice, glm::vec2 ben
 SIMFFD_API glm::vec3 match_pivot(const Lattice& lattice, int k);
 
 // The bent lattice: slices built outward from the anchor slice by the chain of per-cell
-// rotations about the rest cell centres (DESIGN §4). Each slice moves rigidly.
+// rotations about the rest cell centres (docs/design.md §4). Each slice moves rigidly.
 SIMFFD_API void match_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,
                               std::vector<glm::vec3>& deformed);
 

@@ -34,7 +34,7 @@ struct ModelDefinition {
     // applies it: no fields, faces, drive, accumulation or relaxation.
     bool simulated;
 
-    // --- Binding (once per mesh, DESIGN §1 §3) ---
+    // --- Binding (once per mesh, docs/design.md §1 §3) ---
     // The lattice resolution the settings ask for (also used with an explicit frame).
     glm::ivec3 (*cells)(const DeformerSettings& settings);
     // The lattice fitted in the model's own frame (settings.explicit_frame is handled by
@@ -48,7 +48,7 @@ struct ModelDefinition {
     // Per cell: the rest point its deformation turns about (uploaded for the GPU kernels).
     std::vector<glm::vec3> (*pivots)(const Lattice& lattice);
 
-    // --- Step (DESIGN §4 §5); null when !simulated ---
+    // --- Step (docs/design.md §4 §5); null when !simulated ---
     // Per cell drive from the proxy-face values (StageData::drive layout).
     void (*drive)(const Lattice& lattice, std::span<const glm::vec4> face_values,
                   const DeformerSettings& settings, std::vector<glm::vec2>& drive);

@@ -1,4 +1,4 @@
-// Smooth vertex normals of the deformed surface (DESIGN §2, the rendering default): each
+// Smooth vertex normals of the deformed surface (docs/design.md §2, the rendering default): each
 // vertex's normal is the normalized sum of its corners' edge cross products — area-weighted
 // triangle normals — gathered in a fixed order from a vertex → corner table built once from
 // the rest mesh. A gather, no atomics: the CPU and the Vulkan backend sum the same terms in

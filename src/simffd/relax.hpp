@@ -1,4 +1,4 @@
-// Strain-limiting relaxation (paper §5 "relaxation step"; DESIGN §6): Jacobi iterations
+// Strain-limiting relaxation (paper §5 "relaxation step"; docs/design.md §6): Jacobi iterations
 // that pull springs stretched past (1+τ)·L0 back, gathered per vertex, two buffers.
 #pragma once
 

@@ -412,7 +412,7 @@ namespace {
 
 constexpr float kRimCos = 0.5f;  // sheet rims: |n·e_z| < 0.5 are not mapped
 
-// Orthogonal map (DESIGN §3): the cell under the centroid, top or bottom by the normal.
+// Orthogonal map (docs/design.md §3): the cell under the centroid, top or bottom by the normal.
 long sheet_face_of_triangle(const Lattice& l, glm::vec3 centroid, glm::vec3 unit_normal) {
     glm::vec3 grid = l.to_grid(centroid);
     float nz = glm::dot(unit_normal, l.frame.z);

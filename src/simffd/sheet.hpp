@@ -1,6 +1,6 @@
-// Sheet crumpling (paper §5, eq. 4–6; DESIGN §5; issue 13): per-cell drive from top and
+// Sheet crumpling (paper §5, eq. 4–6; docs/design.md §5; issue 13): per-cell drive from top and
 // bottom faces, an accumulated fold per cell, and the lattice deformed from it by one of
-//  - method fold, fold_mode literal: eq. 4–6 as DESIGN §5 reads them (a lift that grows
+//  - method fold, fold_mode literal: eq. 4–6 as docs/design.md §5 reads them (a lift that grows
 //    with the distance along the axis: the paper's form, kept reproducible bit for bit);
 //  - method fold, fold_mode hinge: a local rotation about each cell's fold axis that fades
 //    along the axis as well as across it (issue 13.1), axes at any angle;
@@ -66,7 +66,7 @@ SIMFFD_API void sheet_drive(const Lattice& lattice, std::span<const glm::vec4> f
 
 // Method fold: r'_j = r_j + Σ_i term_i(r_j) over the cells i within reach, from the rest
 // lattice (never incremental). `fold` holds A_i in .x per cell. Literal mode with an
-// axis-aligned policy: term = A_i·|a|·w(b̃)·(λ·n − μ·b̃·v_i) (DESIGN §5); hinge mode or the
+// axis-aligned policy: term = A_i·|a|·w(b̃)·(λ·n − μ·b̃·v_i) (docs/design.md §5); hinge mode or the
 // angle policy: simffd_sheet_fold_term (shaders/simffd_shared.glsl).
 SIMFFD_API void sheet_lattice(const Lattice& lattice, std::span<const glm::vec2> fold,
                    const SheetParams& params, std::vector<glm::vec3>& deformed, int threads = 0);

@@ -1,4 +1,4 @@
-// The tetrahedral FFD (DESIGN §2): each cell split into 5 tetrahedra in two mirrored
+// The tetrahedral FFD (docs/design.md §2): each cell split into 5 tetrahedra in two mirrored
 // configurations alternating with the parity of i+j+k; points located by closed forms and
 // moved by barycentric interpolation of the deformed lattice; normals through cof(F).
 #pragma once

@@ -1,4 +1,4 @@
-// The SIMD apply kernel (DESIGN §2), included by tets.cpp once per instruction set under
+// The SIMD apply kernel (docs/design.md §2), included by tets.cpp once per instruction set under
 // `#pragma GCC target`, inside a namespace named after it: 8 vertices at a time in 256-bit
 // registers, the scalar kernel's operations in the same order on the same values, so every
 // output bit equals apply_scalar's (no FMA: simffd_core builds with -ffp-contract=off).

@@ -1,4 +1,4 @@
-// simffd::vulkan — the Vulkan compute backend (DESIGN §7). "Bring your own Vulkan": the
+// simffd::vulkan — the Vulkan compute backend (docs/design.md §7). "Bring your own Vulkan": the
 // library can create a headless context or wrap the caller's instance/device/queue, and can
 // write deformed positions/normals straight into the caller's vertex buffer.
 // Public API uses plain C handles from <vulkan/vulkan.h>. Needs Vulkan 1.1.
@@ -200,7 +200,7 @@ struct VulkanDeformerOptions {
 // (32M vertices or triangles at 128 MiB), as must the lattice tables (always small) and the
 // averaging's per-vertex table (4 bytes per block vertex, about 1.2 per mesh vertex).
 //
-// Averaging (DESIGN §3): a two-level fixed-order reduction over blocks of at most 256 bin
+// Averaging (docs/design.md §3): a two-level fixed-order reduction over blocks of at most 256 bin
 // entries (simffd::FaceBins), 64 invocations per block and per face, the same additions
 // as simffd::average_faces: bit-identical reruns, and the CPU's bits where the driver
 // rounds division correctly and contracts nothing marked `precise` (lavapipe does).
@@ -260,7 +260,7 @@ public:
     // (until then the previous step's are returned). Never blocks.
     StageTimings timings() const;
 
-    // Batch maps between rest space and the world (DESIGN §8), on the device, for arbitrary
+    // Batch maps between rest space and the world (docs/design.md §8), on the device, for arbitrary
     // query points (a simulator's particles, probes). Both use the latest step's relaxed
     // lattice and settings.object_to_world: that of the last step() or reset(), or of the last
     // record() — whose command buffer must have been submitted to the Context's queue before

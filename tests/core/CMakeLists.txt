@@ -9,7 +9,7 @@ set(SIMFFD_CORE_TESTS
     test_sheet        # sheet crumpling: drive, fold accumulation, axis policies, symmetry
     test_relax        # springs and strain-limiting relaxation
     test_deformer     # CpuDeformer: determinism, reset, validation, stage data
-    test_inverse      # DESIGN §8 rest <-> world maps (added by the lead in 3e3ba10)
+    test_inverse      # docs/design.md §8 rest <-> world maps (added by the lead in 3e3ba10)
     test_normals      # smooth normals: follow the surface, orientation, mirroring, threads
     test_lattice_model  # Model::lattice: identity, affine, bad points, unknown models
 )

@@ -1,4 +1,4 @@
-// CpuDeformer (DESIGN §7): thread-count independence, reset, input validation, stage
+// CpuDeformer (docs/design.md §7): thread-count independence, reset, input validation, stage
 // data consistency with the stand-alone stages, object_to_world, NaN robustness.
 //
 // Tolerances, S = mesh bounding-box diagonal: positions recomputed from the stand-alone

@@ -1,4 +1,4 @@
-// Triangle → proxy-face binning and the per-face averaging stage (DESIGN §3).
+// Triangle → proxy-face binning and the per-face averaging stage (docs/design.md §3).
 //
 // Tolerances: areas and area-weighted means 1e-5 relative (float sums of a few hundred
 // positive terms); the spec's rules are re-evaluated here in double precision, and

@@ -1,4 +1,4 @@
-// The rest ↔ world maps of DESIGN §8: round trips on bent matches and crumpled sheets,
+// The rest ↔ world maps of docs/design.md §8: round trips on bent matches and crumpled sheets,
 // object-to-world transforms, outside points, thread-count independence.
 #include <cstring>
 #include <random>

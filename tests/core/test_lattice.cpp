@@ -1,4 +1,4 @@
-// Lattice indexing, fitting (DESIGN §1), mesh and lattice validation, procedural meshes.
+// Lattice indexing, fitting (docs/design.md §1), mesh and lattice validation, procedural meshes.
 //
 // Tolerances: positions are compared to 1e-5 × the object size (float rounding of a few
 // operations on coordinates of magnitude ~size); frame axes to 1e-5 absolute (unit vectors).
@@ -88,7 +88,7 @@ double signed_volume(const Mesh& m) {
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
-// Lattice indexing (DESIGN §1)
+// Lattice indexing (docs/design.md §1)
 
 TEST(Lattice, RestVertexFormulaAndIndexing) {
     Rng rng(1);
@@ -121,7 +121,7 @@ TEST(Lattice, RestVertexFormulaAndIndexing) {
 }
 
 // ---------------------------------------------------------------------------------------
-// Fitting (DESIGN §1)
+// Fitting (docs/design.md §1)
 
 TEST(Fit, ExplicitFrameBoundingBoxWithPadding) {
     Rng rng(2);

@@ -1,4 +1,4 @@
-// Match bending (DESIGN §4): the drive, the rotation-vector convention, the kinematic
+// Match bending (docs/design.md §4): the drive, the rotation-vector convention, the kinematic
 // chain (rigid slices, anchors, an independent re-derivation of the chain), and the
 // observable behaviour through CpuDeformer on the procedural matchstick.
 //
@@ -191,7 +191,7 @@ TEST(MatchLattice, SlicesStayRigidAndAnchorIsBitExact) {
 }
 
 TEST(MatchLattice, ChainMatchesSpecFormula) {
-    // Re-derive DESIGN §4 in double precision: slice s > a is T_a ∘ … ∘ T_{s−1}(rest),
+    // Re-derive docs/design.md §4 in double precision: slice s > a is T_a ∘ … ∘ T_{s−1}(rest),
     // slice s < a is T'_{a−1} ∘ … ∘ T'_s(rest) with R(−ω); T_k pivots about rest centre c_k.
     Rng rng(52);
     for (Anchor a : {Anchor::start, Anchor::end, Anchor::middle})

@@ -1,4 +1,4 @@
-// Smooth normals (normals.hpp, DESIGN §2): they follow the deformed surface, keep the side
+// Smooth normals (normals.hpp, docs/design.md §2): they follow the deformed surface, keep the side
 // the caller's normals give, survive mirroring transforms, and do not depend on threads.
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// Springs (DESIGN §6) and the strain-limiting Jacobi relaxation.
+// Springs (docs/design.md §6) and the strain-limiting Jacobi relaxation.
 //
 // Tolerances, S = lattice extent diagonal: one iteration against a double-precision
 // re-derivation 1e-5·S; convergence: worst stretch within 1% of (1+τ) after K = 400;
@@ -15,7 +15,7 @@ using namespace simffd_test;
 
 namespace {
 
-// DESIGN §6, one Jacobi iteration, double precision.
+// docs/design.md §6, one Jacobi iteration, double precision.
 std::vector<glm::dvec3> reference_iteration(const Springs& s, const std::vector<std::uint8_t>& pinned,
                                             const std::vector<glm::vec3>& in, const RelaxParams& rp) {
     std::vector<glm::dvec3> out(in.begin(), in.end());
@@ -181,7 +181,7 @@ TEST(Relax, ConvergesBelowTauOnRandomlyStretchedLattice) {
 }
 
 TEST(Relax, ConvergesWithPinnedAnchorOnBentMatch) {
-    // A strongly bent match (the chain of DESIGN §4 with up to 0.5 rad per cell, plus
+    // A strongly bent match (the chain of docs/design.md §4 with up to 0.5 rad per cell, plus
     // noise), anchor slice pinned: local over-stretch, which Jacobi removes.
     const int N = 20;
     Lattice l = make_lattice(Frame{}, glm::vec3(0.25f, 0.25f, 5.0f), glm::ivec3(1, 1, N));
@@ -210,7 +210,7 @@ TEST(Relax, ConvergesWithPinnedAnchorOnBentMatch) {
 }
 
 TEST(Relax, LongUniformStretchConvergesAsSlowlyAsTheSpecSays) {
-    // DESIGN §6: Jacobi converges slowly on large deformations. A 20-cell chain stretched
+    // docs/design.md §6: Jacobi converges slowly on large deformations. A 20-cell chain stretched
     // 1.5× with its end pinned is a global problem; the implementation must at least track
     // the spec's own iteration (re-derived in double) after many iterations.
     const int N = 20;

@@ -1,5 +1,5 @@
 // shaders/simffd_shared.glsl through <simffd/detail/shared_math.hpp>: the math both
-// backends share (DESIGN §2, §4, §5).
+// backends share (docs/design.md §2, §4, §5).
 //
 // Tolerances: unit-cube quantities (barycentrics, local coordinates) 1e-5 absolute;
 // rotations 1e-5 absolute (unit vectors); window values 1e-6.

@@ -1,4 +1,4 @@
-// Sheet crumpling (DESIGN §5): drive, the fold-accumulation formula (re-derived here in
+// Sheet crumpling (docs/design.md §5): drive, the fold-accumulation formula (re-derived here in
 // double precision), axis policies, mirror symmetry, thread independence, and the
 // observable behaviour through CpuDeformer on the procedural sheet.
 //
@@ -17,7 +17,7 @@ using namespace simffd_test;
 
 namespace {
 
-// DESIGN §5 in double precision.
+// docs/design.md §5 in double precision.
 std::vector<glm::dvec3> reference_sheet(const Lattice& l, const std::vector<glm::vec2>& fold,
                                         const SheetParams& sp) {
     auto rest = l.rest_vertices();
@@ -410,7 +410,7 @@ TEST(SheetHinge, SingleHotCellIsLocal) {
 }
 
 // fold_mode literal is the pre-issue-13 sheet_lattice: bit for bit the plain loop over all
-// cells in ascending order of simffd_fold_displacement (eq. 4–6, DESIGN §5).
+// cells in ascending order of simffd_fold_displacement (eq. 4–6, docs/design.md §5).
 TEST(SheetHinge, LiteralModeIsEq456BitForBit) {
     Rng rng(131);
     for (auto policy : {FoldAxisPolicy::alternate, FoldAxisPolicy::x, FoldAxisPolicy::y, FoldAxisPolicy::random})

@@ -1,4 +1,4 @@
-// The tetrahedral FFD (DESIGN §2): identity, affine reproduction (points, far-outside
+// The tetrahedral FFD (docs/design.md §2): identity, affine reproduction (points, far-outside
 // points, normals), C0 continuity across cell faces of both parities, the 5-tet tiling,
 // point location, inverted-tet counting, and the apply stage (strides, object_to_world,
 // binding, thread-count independence).
@@ -25,7 +25,7 @@ glm::vec3 cof_times(const glm::mat3& A, glm::vec3 n) {
     return glm::determinant(A) * glm::transpose(glm::inverse(A)) * n;
 }
 
-// Spec table (DESIGN §2) as cube-corner sets.
+// Spec table (docs/design.md §2) as cube-corner sets.
 const std::array<std::array<int, 4>, 5> kEvenTets = {{{0, 1, 2, 4}, {3, 1, 2, 7}, {5, 1, 4, 7},
                                                       {6, 2, 4, 7}, {1, 2, 4, 7}}};
 

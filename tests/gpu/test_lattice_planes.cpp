@@ -1,4 +1,4 @@
-// Vertices exactly on lattice planes (DESIGN §2: one point location). A vertex on a cell
+// Vertices exactly on lattice planes (docs/design.md §2: one point location). A vertex on a cell
 // plane could be located in either neighbouring cell; with a spacing that is not a binary
 // fraction (0.385 here) the quotient (p − o)/h and the product (p − o)·(1/h) round to
 // different sides of the plane. Every backend and kernel locates points through the one

@@ -1,4 +1,4 @@
-// The batch maps of DESIGN §8 on the Vulkan backend against the CPU ones: the forward map
+// The batch maps of docs/design.md §8 on the Vulkan backend against the CPU ones: the forward map
 // against simffd::map_rest_to_world, the inverse against simffd::InverseMap (same tables,
 // uploaded unchanged), round trips rest → world → rest on a bent match and a crumpled
 // sheet after a few steps with random fields, an object-to-world transform, outside and

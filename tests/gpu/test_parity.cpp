@@ -1,4 +1,4 @@
-// Stage-by-stage parity of the Vulkan backend with the CPU reference (DESIGN §7) over a
+// Stage-by-stage parity of the Vulkan backend with the CPU reference (docs/design.md §7) over a
 // multi-step burn, for the match and the sheet, with per-vertex and per-triangle fields.
 //
 // Each step is checked twice: every stage against the CPU function fed the GPU's own input

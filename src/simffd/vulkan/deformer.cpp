@@ -1,4 +1,4 @@
-// VulkanDeformer: the stages of DESIGN §7 as compute dispatches on one queue. The binding
+// VulkanDeformer: the stages of docs/design.md §7 as compute dispatches on one queue. The binding
 // (simffd::make_binding, the same tables the CPU reference gathers over) is uploaded once;
 // each step is average → drive → lattice → relax (K dispatches) → stats → apply.
 //
@@ -232,7 +232,7 @@ void VulkanDeformer::Impl::create_kernels(std::uint32_t wg, VkPipelineCache pipe
                               model.lattice_kernel_name);
     relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_SPARE, sizeof(RelaxPush), "relax");
     // A lattice with at most one vertex per invocation of the largest workgroup relaxes all
-    // K iterations in one dispatch of one workgroup (DESIGN §6).
+    // K iterations in one dispatch of one workgroup (docs/design.md §6).
     const VkPhysicalDeviceLimits& limits = ctx->properties().limits;
     relax_all_size = std::min({limits.maxComputeWorkGroupInvocations,
                                limits.maxComputeWorkGroupSize[0], 1024u});

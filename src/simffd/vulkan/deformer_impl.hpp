@@ -3,7 +3,7 @@
 //   gpu_tables.cpp  the host tables built from the Binding (no device needed)
 //   stages.cpp      descriptor sets, recording the stages, dispatch shapes
 //   io.cpp          fields in, the output target, read_stages, stats, timings
-//   maps.cpp        the batch point maps (DESIGN §8)
+//   maps.cpp        the batch point maps (docs/design.md §8)
 // Internal to simffd::vulkan.
 #pragma once
 

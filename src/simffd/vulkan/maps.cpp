@@ -1,4 +1,4 @@
-// Batch maps (DESIGN §8): map_forward / map_inverse, one invocation per query point, the
+// Batch maps (docs/design.md §8): map_forward / map_inverse, one invocation per query point, the
 // points chunked like the mesh. The inverse uses simffd::InverseMap's tables, built on the
 // CPU from the read-back relaxed lattice once per step and uploaded unchanged.
 #include <algorithm>
