@@ -28,7 +28,7 @@ endforeach()
 # File formats and scenes, no Vulkan: also what the fuzzers link.
 add_library(simffd_app_io STATIC
     image.cpp image.hpp
-    mesh_io.cpp mesh_io.hpp
+    mesh_io.cpp mesh_io.hpp mesh_checks.cpp mesh_checks.hpp
     scene.cpp scene.hpp)
 target_include_directories(simffd_app_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(simffd_app_io
