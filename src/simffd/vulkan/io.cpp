@@ -185,12 +185,14 @@ void VulkanDeformer::read_stages(StageData& out) {
         for (std::size_t i = 0; i < dst.size(); ++i)
             std::memcpy(&dst[i], base + r.at + i * sizeof(glm::vec4), 12);
     };
-    out.face_values.resize(faces);
-    std::memcpy(out.face_values.data(), base + reads[0].at, reads[0].bytes);
-    out.drive.resize(cells);
-    std::memcpy(out.drive.data(), base + reads[1].at, reads[1].bytes);
-    out.state.resize(cells);
-    std::memcpy(out.state.data(), base + reads[2].at, reads[2].bytes);
+    // A lattice model has no faces: memcpy may not be given the empty vector's null pointer.
+    auto copy_into = [&](auto& dst, std::size_t count, const Read& r) {
+        dst.resize(count);
+        if (r.bytes > 0) std::memcpy(dst.data(), base + r.at, r.bytes);
+    };
+    copy_into(out.face_values, faces, reads[0]);
+    copy_into(out.drive, cells, reads[1]);
+    copy_into(out.state, cells, reads[2]);
     vec4s_to_vec3s(reads[3], out.lattice_deformed);
     vec4s_to_vec3s(reads[4], out.lattice_relaxed);
     out.positions.resize(m.vertex_count);
