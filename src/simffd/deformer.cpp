@@ -136,7 +136,8 @@ void CpuDeformer::step(const FieldsView& fields, float dt) {
             stages_.state[c] = shared::simffd_limit_bend(stages_.state[c], acc.bend_limits);
         }
 
-        // 3. Lattice deformation, from the rest lattice and the accumulated state.
+        // 3. Lattice deformation from the accumulated state (from the rest lattice; the sheet's
+        // spring model warm-starts from the previous step's lattice).
         model.deform(binding_, stages_.state, settings_, stages_.lattice_deformed);
     }  // else: the caller's lattice (set_lattice) is in lattice_deformed already
 

@@ -25,7 +25,7 @@ void validate_fields(const FieldsView& fields, const MeshView& mesh) {
 namespace {
 
 // The fixed pairwise tree over the lanes of one block or face (FaceBins): the same adds
-// in the same order as the shared-memory tree of shaders/average_blocks.comp and
+// in the same order as the shared-memory tree of shaders/average.comp and
 // average_faces.comp, so both backends round alike.
 glm::vec3 lane_tree(glm::vec3 (&lanes)[kAverageLanes]) {
     for (std::uint32_t s = kAverageLanes / 2; s > 0; s /= 2)

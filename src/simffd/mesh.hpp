@@ -69,14 +69,11 @@ inline constexpr std::size_t kMaxProceduralVertices = std::size_t(1) << 24;
 // A matchstick lying along +x (head at +x, world up +z): a 5 × 0.22 × 0.22 box (units: cm)
 // whose last 12% swells into a rounded head, a closed solid with about `target_vertices`
 // vertices (at least ~100). Throws simffd::Error for target_vertices > kMaxProceduralVertices.
-// A sheet of paper in the xy plane: 8 × 6 × 0.02 (cm), a closed thin box with about
-// `target_vertices` vertices (at least ~16). Throws simffd::Error for target_vertices >
-// kMaxProceduralVertices.
-// vertices (at least ~100).
 SIMFFD_API Mesh make_matchstick(std::size_t target_vertices);
 
 // A sheet of paper in the xy plane: 8 × 6 × 0.02 (cm), a closed thin box with about
-// `target_vertices` vertices (at least ~16).
+// `target_vertices` vertices (at least ~16). Throws simffd::Error for target_vertices >
+// kMaxProceduralVertices.
 SIMFFD_API Mesh make_sheet(std::size_t target_vertices);
 
 }  // namespace simffd

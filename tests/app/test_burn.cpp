@@ -1,5 +1,6 @@
 // The burning driver: deterministic, a horizontal match runs hotter on top, charred stays
 // charred, the flame heats in world space (a curled match heats differently).
+#include <cstdlib>
 #include <burn/burn.hpp>
 
 #include <algorithm>
@@ -261,7 +262,11 @@ TEST(Burn, NonFiniteStateIsAnErrorNamingIt) {
 TEST(Burn, ThirdPartyMeshesIgniteWithTheAutomaticIgniter) {
     for (const char* file : {"OBJ/spider.obj", "PLY/Wuson.ply"}) {
         const Mesh m = load_model(file);
-        if (m.positions.empty()) GTEST_SKIP() << "assimp-testmodels not installed";
+        if (m.positions.empty()) {
+            // .ci/install-deps installs assimp-testmodels: without it CI is set up wrong.
+            if (std::getenv("CI")) FAIL() << "assimp-testmodels not installed (CI=true)";
+            GTEST_SKIP() << "assimp-testmodels not installed";
+        }
         // The vertex igniters (match end, sheet corner) and the point igniter at the snapped
         // match point, as the app lights a match scene today.
         burn::Ignition point;

@@ -100,7 +100,7 @@ TEST(MeshIo, MalformedAndEmptyFilesFailCleanly) {
 }
 
 TEST(Cli, CpuBackendWithoutRenderingNeedsNoDevice) {
-    auto dir = test::temp_dir("cpu_norender");
+    auto dir = test::temp_dir("cpu_norender") / "out";  // the run's lock file sits beside it
     ASSERT_EQ(test::cli({"run", "match", "--backend", "cpu", "--no-render", "--frames", "3", "--vertices", "600",
                          "--export-meshes", "-q", "--out", dir.string()}),
               0);

@@ -397,26 +397,22 @@ TEST(AveragingOrder, EmptyFacesAndAllNoDataFacesAreEmpty) {
     FaceBins b = bin_triangles(v, fit_sheet_lattice(v, 8, 8), Model::sheet);
     std::vector<float> T(v.vertex_count, 800.0f), P(v.vertex_count, 0.01f);
     // Every vertex of face 0's triangles is no data: the face is left empty.
+    ASSERT_LT(b.offsets[0], b.offsets[1]) << "premise: face 0 has triangles";
     for (std::uint32_t e = b.offsets[0]; e < b.offsets[1]; ++e)
         for (int c = 0; c < 3; ++c) T[b.corners[e][c]] = kNaN;
     std::vector<glm::vec4> f;
     average_faces(b, v, {T.data(), P.data(), T.size(), FieldDomain::per_vertex}, f);
     EXPECT_EQ(f[0], glm::vec4(0.0f));
-    std::size_t empty = 0;
+    // The other faces keep their data (a fully covered sheet: none is empty).
     for (std::size_t i = 1; i < f.size(); ++i) {
-        if (b.offsets[i] == b.offsets[i + 1]) {
-            EXPECT_EQ(f[i], glm::vec4(0.0f));
-            ++empty;
-        } else if (f[i].z > 0) {
-            EXPECT_NEAR(f[i].x, 800.0f, 1e-3f);
-        }
+        ASSERT_LT(b.offsets[i], b.offsets[i + 1]) << "face " << i;
+        EXPECT_NEAR(f[i].x, 800.0f, 1e-3f) << "face " << i;
     }
     // A bin list without triangles on the way (an extra empty face in the middle).
     FaceBins gap = b;
     gap.offsets.insert(gap.offsets.begin() + 2, gap.offsets[2]);
     build_average_blocks(gap);
     EXPECT_EQ(gap.block_offsets[2], gap.block_offsets[3]);
-    (void)empty;
 }
 
 TEST(AveragingOrder, ThreadCountDoesNotChangeABit) {

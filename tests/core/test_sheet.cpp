@@ -611,8 +611,11 @@ TEST(SheetDeformer, SpringModelDeterministicAndResets) {
     EXPECT_TRUE(bit_equal_vec(a.lattice_relaxed, b.lattice_relaxed));
     EXPECT_GT(max_dist(a.lattice_deformed, r.rest_lattice), 1e-3f * lattice_size(r.lattice));
     CpuDeformer d(r.mesh.view(), r.settings);
-    std::vector<float> t(r.mesh.positions.size(), 800.0f), p(t.size(), 0.01f);
+    std::vector<float> t(r.mesh.positions.size()), p(t.size(), 0.01f);
+    for (std::size_t v = 0; v < t.size(); ++v) t[v] = r.mesh.positions[v].z > 0.0f ? 800.0f : 700.0f;
     d.step({t.data(), p.data(), t.size()}, 0.5f);
+    ASSERT_GT(max_dist(d.stages().lattice_deformed, r.rest_lattice), 1e-3f * lattice_size(r.lattice))
+        << "premise: the step moved the lattice";
     d.reset();
     EXPECT_TRUE(bit_equal_vec(d.stages().lattice_deformed, r.rest_lattice));
 }

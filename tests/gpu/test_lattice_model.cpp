@@ -53,7 +53,8 @@ TEST_F(LatticeModelTest, CpuAndGpuAgreeOnPositionsAndNormals) {
                                expected);
             expect_close("normals", g.normals, expected, 1e-5f);
             // The deformation is visible: not the rest shape.
-            EXPECT_GT(glm::length(g.positions[0] - cpu.rest_mesh().position(0) * 1.0f), 1e-3f * size);
+            const glm::vec3 rest_world(s.object_to_world * glm::vec4(cpu.rest_mesh().position(0), 1.0f));
+            EXPECT_GT(glm::length(g.positions[0] - rest_world), 1e-3f * size);
             cpu.step({}, 1.0f / 30.0f);
             gpu.step({}, 1.0f / 30.0f);  // no fields: stats and apply only
         }

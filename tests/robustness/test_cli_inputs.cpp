@@ -3,6 +3,7 @@
 // the PLY header that makes assimp loop forever, bad scene JSON and bad options. Each must
 // end within a time bound with a clear message on stderr and the documented exit code
 // (1 error, 2 usage), no crash, no leftover process and no output written.
+#include <cstdlib>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
@@ -45,11 +46,13 @@ std::string u32(std::uint32_t v) { return std::string(reinterpret_cast<const cha
 void expect_mesh_rejected(const fs::path& mesh, const std::string& expect, const fs::path& out,
                           double bound_seconds = 30.0, ProcessOptions options = {}) {
     SCOPED_TRACE(mesh.string());
+    // A run that would hang is killed at the bound and then fails exited_with (no timing
+    // assertion: the bound is a deadline, generous for a loaded machine).
+    options.timeout_seconds = bound_seconds;
     const ProcessResult r = robustness::simffd(
         {"run", "--mesh", mesh.string(), "--backend", "cpu", "--no-render", "--frames", "1", "-q", "--out", out.string()},
         options);
     ASSERT_TRUE(r.exited_with(1)) << describe(r);
-    EXPECT_LT(r.seconds, bound_seconds) << describe(r);
     EXPECT_TRUE(contains(r.err, "simffd: error: ")) << describe(r);
     EXPECT_TRUE(contains(r.err, mesh.string())) << "the message names the file";
     EXPECT_TRUE(contains(r.err, expect));
@@ -176,7 +179,11 @@ TEST_F(CliMeshFiles, InvalidVerticesAreNamedNotDropped) {
 // and used to leave out triangles, exit 0.
 TEST_F(CliMeshFiles, TrianglesLostInPostProcessingAreAnError) {
     const fs::path lwo = fs::path(SIMFFD_ASSIMP_MODELS) / "LWO" / "LWO2";
-    if (!fs::exists(lwo / "concave_self_intersecting.lwo")) GTEST_SKIP() << "assimp-testmodels not installed";
+    if (!fs::exists(lwo / "concave_self_intersecting.lwo")) {
+        // .ci/install-deps installs assimp-testmodels: without it CI is set up wrong.
+        if (std::getenv("CI")) FAIL() << "assimp-testmodels not installed (CI=true)";
+        GTEST_SKIP() << "assimp-testmodels not installed";
+    }
     expect_mesh_rejected(lwo / "concave_self_intersecting.lwo",
                          "the importer's post-processing kept 9 of its 12 triangles (assimp: Failed to triangulate "
                          "polygon (no ear found)", out());
@@ -279,14 +286,11 @@ TEST_F(CliMeshFiles, ImporterDiesWithAKilledCli) {
     ASSERT_EQ(::kill(cli, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(cli, &status, 0), cli);
-    bool gone = false;
-    for (auto until = Clock::now() + std::chrono::seconds(10); !gone && Clock::now() < until;) {
-        gone = ::waitpid(child, &status, WNOHANG) == child || !robustness::is_alive(child);
-        if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    EXPECT_TRUE(gone) << "the importer (pid " << child << ") outlived the killed CLI";
-    ::kill(child, SIGKILL);  // (when it did: nothing may outlive the test)
-    ::waitpid(child, &status, 0);
+    // This process is a subreaper: the orphaned importer is our child now. Its parent-death
+    // signal must kill it (a survivor hangs until its 61 s CPU limit, past ctest's timeout).
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL)
+        << "the importer (pid " << child << ") was not killed with its parent";
     EXPECT_FALSE(fs::exists(out()));
 }
 
@@ -363,15 +367,22 @@ TEST_F(CliMeshFiles, NotAMeshFile) {
 // that nothing crashes.)
 TEST_F(CliMeshFiles, AssimpInvalidSamples) {
     const fs::path invalid = fs::path(SIMFFD_ASSIMP_MODELS) / "invalid";
-    if (!fs::exists(invalid)) GTEST_SKIP() << "assimp-testmodels not installed";
+    if (!fs::exists(invalid)) {
+        // .ci/install-deps installs assimp-testmodels: without it CI is set up wrong.
+        if (std::getenv("CI")) FAIL() << "assimp-testmodels not installed (CI=true)";
+        GTEST_SKIP() << "assimp-testmodels not installed";
+    }
     int n = 0;
     for (auto& e : fs::directory_iterator(invalid)) {
         if (e.path().extension() == ".txt") continue;
         SCOPED_TRACE(e.path().string());
         ++n;
+        ProcessOptions deadline;
+        deadline.timeout_seconds = 30.0;  // a hang is killed and fails the checks below
         const ProcessResult r = robustness::simffd({"run", "--mesh", e.path().string(), "--backend", "cpu",
-                                                    "--no-render", "--frames", "1", "-q", "--out", out().string()});
-        EXPECT_LT(r.seconds, 30.0);
+                                                    "--no-render", "--frames", "1", "-q", "--out", out().string()},
+                                                   deadline);
+        EXPECT_FALSE(r.timed_out) << describe(r);
         if (e.path().filename() == "malformed2.obj") {
             EXPECT_TRUE(r.exited_with(0)) << describe(r);
             continue;
@@ -397,7 +408,6 @@ protected:
         const ProcessResult r = robustness::simffd(
             {"run", p.string(), "--backend", "cpu", "--no-render", "--frames", "1", "-q", "--out", (dir_ / "out").string()});
         ASSERT_TRUE(r.exited_with(1)) << describe(r);
-        EXPECT_LT(r.seconds, 20.0);
         EXPECT_TRUE(contains(r.err, "simffd: error: ")) << describe(r);
         if (names_scene_file) {
             EXPECT_TRUE(contains(r.err, p.string())) << "the message names the file";
