@@ -43,10 +43,12 @@ const int SIMFFD_AVERAGE_FACES_FACE_REFS = 6;      // uvec2 per face
 const uint SIMFFD_AVERAGE_LANES = 64u;
 const uint SIMFFD_AVERAGE_BLOCK = 256u;
 
-// drive.comp — per cell D and the accumulated state (docs/design.md §4, §5).
+// drive.comp (or a model's own drive kernel, vulkan/gpu_models.cpp) — per cell D and the
+// accumulated state (docs/design.md §4, §5).
 const int SIMFFD_DRIVE_FACE_VALUES = 1;     // vec4 per face
 const int SIMFFD_DRIVE_DRIVE = 2;           // vec2 per cell
 const int SIMFFD_DRIVE_STATE = 3;           // vec2 per cell, read and written
+const int SIMFFD_DRIVE_CELL_DATA = 4;       // vec4 per cell: the model's constants (Binding::cell_data)
 
 // match_lattice.comp and sheet_lattice.comp — the deformed lattice from the state.
 const int SIMFFD_LATTICE_STATE = 1;         // vec2 per cell
@@ -137,8 +139,7 @@ struct GpuParams {
     mat4 normal_to_world;     // inverse transpose of object_to_world's upper 3x3
     vec4 drive;               // alpha, beta, temperature threshold, pyrolysis threshold
     vec4 accumulate;          // x: |state| limit (<= 0: none), y: instantaneous (0/1),
-                              // zw: match: match_bend_limits (simffd_limit_bend);
-                              //     sheet: spring model contraction κ, max contraction
+                              // zw: simffd_limit_bend's argument (match_bend_limits)
     vec4 sheet_shape;         // lift λ, pull μ, falloff f (cells), hinge reach f_u (cells)
     uvec4 sheet_policy;       // window shape, fold-axis policy, seed,
                               // fold mode (bits 0–3) | sheet method << 4
@@ -147,6 +148,8 @@ struct GpuParams {
                               // cell (1: faces (2c, 2c+1); 2: also (4c+2, 4c+3), 4 faces a
                               // cell); z: 1 = limit the bend by accumulate.zw
     vec4 relax;               // tau, omega, z: the sheet hinge's sink (cells)
+    vec4 model_params[2];     // the model's own constants, packed by its GPU half
+                              // (sheet: [0].xy spring contraction κ, max contraction)
 };
 
 struct AveragePush {

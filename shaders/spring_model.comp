@@ -32,7 +32,7 @@ float contraction(uint v) {
             sum += max(sign * state[ci + n.x * cj].x, 0.0);
             count += 1.0;
         }
-    return simffd_vertex_contraction(sum, count, params.accumulate.z, params.accumulate.w);
+    return simffd_vertex_contraction(sum, count, params.model_params[0].x, params.model_params[0].y);
 }
 
 void main() {

@@ -48,6 +48,7 @@ Binding make_binding(const MeshView& mesh, const DeformerSettings& s) {
     b.faces = bin_triangles(mesh, b.lattice, s.model);
     b.springs = build_springs(b.lattice);
     b.pinned = model.pinned(b.lattice, s);
+    if (model.cell_data) b.cell_data = model.cell_data(mesh, b.lattice, s);
     if (s.normals == NormalMode::smooth) b.corners = build_vertex_corners(mesh);
     return b;
 }
@@ -127,7 +128,7 @@ void CpuDeformer::step(const FieldsView& fields, float dt) {
         average_faces(binding_.faces, mesh, fields, stages_.face_values, settings_.threads);
 
         // 2. Per-cell drive and accumulation.
-        model.drive(lattice, stages_.face_values, settings_, stages_.drive);
+        model.drive(binding_, stages_.face_values, settings_, stages_.drive);
         const Accumulation acc = model.accumulation(lattice, settings_);
         for (std::size_t c = 0; c < stages_.state.size(); ++c) {
             for (int a = 0; a < 2; ++a)

@@ -60,6 +60,7 @@ struct Binding {
     FaceBins faces;
     Springs springs;
     std::vector<std::uint8_t> pinned;  // per lattice vertex
+    std::vector<glm::vec4> cell_data;  // per cell: the model's constants (empty for most)
     VertexCorners corners;             // vertex → triangle corners (smooth normals only)
 };
 // Validates mesh and settings, fits the lattice, bins triangles, builds springs.

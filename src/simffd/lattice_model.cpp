@@ -37,6 +37,7 @@ const ModelDefinition& lattice_model_definition() {
             return std::vector<std::uint8_t>(l.vertex_count(), 0);
         },
         .pivots = [](const Lattice&) { return std::vector<glm::vec3>{}; },
+        .cell_data = nullptr,
         .drive = nullptr,  // not simulated: the step never asks
         .accumulation = nullptr,
         .deform = nullptr,

@@ -149,8 +149,9 @@ const ModelDefinition& match_model_definition() {
             for (int k = 0; k < l.cells.z; ++k) pivots.push_back(match_pivot(l, k));
             return pivots;
         },
-        .drive = [](const Lattice& l, std::span<const glm::vec4> faces, const DeformerSettings& s,
-                    std::vector<glm::vec2>& drive) { match_drive(l, faces, s.match, drive); },
+        .cell_data = nullptr,
+        .drive = [](const Binding& b, std::span<const glm::vec4> faces, const DeformerSettings& s,
+                    std::vector<glm::vec2>& drive) { match_drive(b.lattice, faces, s.match, drive); },
         .accumulation = [](const Lattice& l, const DeformerSettings& s) {
             return Accumulation{s.match.max_angle, s.match.instantaneous,
                                 match_bend_limits(l, s.match)};

@@ -47,10 +47,14 @@ struct ModelDefinition {
     std::vector<std::uint8_t> (*pinned)(const Lattice& lattice, const DeformerSettings& settings);
     // Per cell: the rest point its deformation turns about (uploaded for the GPU kernels).
     std::vector<glm::vec3> (*pivots)(const Lattice& lattice);
+    // Per cell: constants the drive reads (Binding::cell_data, bound to the drive kernel as
+    // SIMFFD_DRIVE_CELL_DATA); null for a model without any.
+    std::vector<glm::vec4> (*cell_data)(const MeshView& mesh, const Lattice& lattice,
+                                        const DeformerSettings& settings);
 
     // --- Step (docs/design.md §4 §5); null when !simulated ---
     // Per cell drive from the proxy-face values (StageData::drive layout).
-    void (*drive)(const Lattice& lattice, std::span<const glm::vec4> face_values,
+    void (*drive)(const Binding& binding, std::span<const glm::vec4> face_values,
                   const DeformerSettings& settings, std::vector<glm::vec2>& drive);
     Accumulation (*accumulation)(const Lattice& lattice, const DeformerSettings& settings);
     // The deformed lattice from the accumulated state; `deformed` holds the previous step's

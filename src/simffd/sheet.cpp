@@ -446,8 +446,9 @@ const ModelDefinition& sheet_model_definition() {
                 for (int i = 0; i < l.cells.x; ++i) pivots.push_back(l.cell_center(i, j, 0));
             return pivots;
         },
-        .drive = [](const Lattice& l, std::span<const glm::vec4> faces, const DeformerSettings& s,
-                    std::vector<glm::vec2>& drive) { sheet_drive(l, faces, s.sheet, drive); },
+        .cell_data = nullptr,
+        .drive = [](const Binding& b, std::span<const glm::vec4> faces, const DeformerSettings& s,
+                    std::vector<glm::vec2>& drive) { sheet_drive(b.lattice, faces, s.sheet, drive); },
         .accumulation = [](const Lattice&, const DeformerSettings& s) {
             return Accumulation{s.sheet.max_fold, s.sheet.instantaneous, glm::vec2(0.0f)};
         },

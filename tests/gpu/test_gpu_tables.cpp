@@ -90,8 +90,8 @@ TEST(GpuTables, SheetPacksOneDrivePairAndTheSpringContraction) {
     const auto& p = b.tables.params;
     EXPECT_EQ(p.model_layout, glm::ivec4(0, 1, 0, 0));  // one pair, no bend limit
     EXPECT_EQ(p.drive.y, 0.125f);
-    EXPECT_EQ(p.accumulate.z, 0.75f);
-    EXPECT_EQ(p.accumulate.w, 0.25f);
+    EXPECT_EQ(p.model_params[0].x, 0.75f);
+    EXPECT_EQ(p.model_params[0].y, 0.25f);
     ASSERT_EQ(b.tables.pivots.size(), 15u);
     EXPECT_EQ(b.tables.pivots[5 + 2], glm::vec4(b.binding.lattice.cell_center(2, 1, 0), 0.0f));
     for (auto v : b.tables.pinned) EXPECT_EQ(v, 0u);

@@ -26,7 +26,6 @@
 #include "apply_spv.h"
 #include "average_faces_spv.h"
 #include "average_spv.h"
-#include "drive_spv.h"
 #include "map_forward_spv.h"
 #include "map_inverse_spv.h"
 #include "normals_spv.h"
@@ -125,6 +124,7 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
     arena.create(bin_areas, bytes(binding.faces.areas), kStorage, MemoryUse::device);
     arena.create(rest_lattice, bytes(host.rest_lattice), kStorage, MemoryUse::device);
     arena.create(pivots, bytes(host.pivots), kStorage, MemoryUse::device);
+    arena.create(cell_data, bytes(host.cell_data), kStorage, MemoryUse::device);
     arena.create(spring_offsets, bytes(sp.offsets), kStorage, MemoryUse::device);
     arena.create(spring_neighbours, bytes(sp.neighbours), kStorage, MemoryUse::device);
     arena.create(spring_rest_lengths, bytes(sp.rest_lengths), kStorage, MemoryUse::device);
@@ -174,6 +174,7 @@ VulkanDeformer::Impl::Impl(std::shared_ptr<Context> context, const MeshView& vie
         {&bin_areas, binding.faces.areas.data(), bytes(binding.faces.areas)},
         {&rest_lattice, host.rest_lattice.data(), bytes(host.rest_lattice)},
         {&pivots, host.pivots.data(), bytes(host.pivots)},
+        {&cell_data, host.cell_data.data(), bytes(host.cell_data)},
         {&spring_offsets, sp.offsets.data(), bytes(sp.offsets)},
         {&spring_neighbours, sp.neighbours.data(), bytes(sp.neighbours)},
         {&spring_rest_lengths, sp.rest_lengths.data(), bytes(sp.rest_lengths)},
@@ -225,9 +226,11 @@ void VulkanDeformer::Impl::create_kernels(std::uint32_t wg, VkPipelineCache pipe
     average_faces_kernel =
         make(simffd_spv_average_faces, SIMFFD_AVERAGE_FACES_FACE_REFS,
              sizeof(AverageFacesPush), "average_faces", SIMFFD_AVERAGE_LANES);
-    drive_kernel = make(simffd_spv_drive, SIMFFD_DRIVE_STATE, sizeof(DrivePush), "drive");
     const detail::GpuModel& model = detail::gpu_model(binding.model);
-    if (!model.lattice_spirv.empty())
+    if (!model.drive_spirv.empty())
+        drive_kernel = make(model.drive_spirv, SIMFFD_DRIVE_CELL_DATA, sizeof(DrivePush),
+                            model.drive_kernel_name);
+    if (!model.lattice_spirv.empty() && !springs())
         lattice_kernel = make(model.lattice_spirv, SIMFFD_LATTICE_DEFORMED, sizeof(LatticePush),
                               model.lattice_kernel_name);
     relax_kernel = make(simffd_spv_relax, SIMFFD_RELAX_SPARE, sizeof(RelaxPush), "relax");

@@ -111,7 +111,7 @@ struct VulkanDeformer::Impl {
 
     // Built once: parameters, mesh and binding tables.
     Buffer params, block_starts, block_offsets, block_vertex_offsets, block_vertices,
-        block_vertex_weights, block_areas, block_faces, face_refs, bin_entries, bin_areas, rest_lattice, pivots, spring_offsets,
+        block_vertex_weights, block_areas, block_faces, face_refs, bin_entries, bin_areas, rest_lattice, pivots, cell_data, spring_offsets,
         spring_neighbours, spring_rest_lengths, pinned, edges, edge_rest_lengths, rest_vertices;
     // Smooth normals (NormalMode::smooth): the vertex → corner table, and the world positions
     // apply.comp writes for normals.comp to gather (16-byte placeholders in tet mode).

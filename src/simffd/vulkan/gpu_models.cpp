@@ -5,6 +5,7 @@
 #include <simffd/error.hpp>
 #include <simffd/match.hpp>
 
+#include "drive_spv.h"
 #include "match_lattice_spv.h"
 #include "sheet_lattice_spv.h"
 
@@ -18,6 +19,8 @@ bool never(const DeformerSettings&) {
 
 const GpuModel kMatch{
     .model = Model::match,
+    .drive_spirv = ::simffd_spv_drive,
+    .drive_kernel_name = "drive",
     .lattice_spirv = ::simffd_spv_match_lattice,
     .lattice_kernel_name = "match_lattice",
     .uses_spring_kernel = never,
@@ -32,6 +35,8 @@ const GpuModel kMatch{
 
 const GpuModel kSheet{
     .model = Model::sheet,
+    .drive_spirv = ::simffd_spv_drive,
+    .drive_kernel_name = "drive",
     .lattice_spirv = ::simffd_spv_sheet_lattice,
     .lattice_kernel_name = "sheet_lattice",
     .uses_spring_kernel = [](const DeformerSettings& s) {
@@ -40,9 +45,8 @@ const GpuModel kSheet{
     .pack = [](const Binding&, const DeformerSettings& s, gpu::GpuParams& p) {
         p.drive = {s.sheet.alpha, s.sheet.beta, s.sheet.temperature_threshold,
                    s.sheet.pyrolysis_threshold};
-        // zw: the spring model's contraction (spring_model.comp), no bend limit.
-        p.accumulate = {s.sheet.max_fold, s.sheet.instantaneous ? 1.0f : 0.0f, s.sheet.contraction,
-                        s.sheet.max_contraction};
+        p.accumulate = {s.sheet.max_fold, s.sheet.instantaneous ? 1.0f : 0.0f, 0.0f, 0.0f};
+        p.model_params[0] = {s.sheet.contraction, s.sheet.max_contraction, 0.0f, 0.0f};  // springs
         p.model_layout = {0, 1, 0, 0};
     },
 };
@@ -50,6 +54,8 @@ const GpuModel kSheet{
 // The caller's lattice: no kernel, nothing to pack (no drive, no accumulation).
 const GpuModel kLattice{
     .model = Model::lattice,
+    .drive_spirv = {},
+    .drive_kernel_name = nullptr,
     .lattice_spirv = {},
     .lattice_kernel_name = nullptr,
     .uses_spring_kernel = never,

@@ -48,7 +48,7 @@ gpu::GpuParams make_params(const Binding& b, const DeformerSettings& s) {
                       s.sheet.seed,
                       std::uint32_t(s.sheet.fold_mode) | (std::uint32_t(s.sheet.method) << 4)};
     p.relax = {s.relax.tau, s.relax.omega, s.sheet.sink, 0.0f};
-    gpu_model(b.model).pack(b, s, p);  // drive, accumulate, model_layout
+    gpu_model(b.model).pack(b, s, p);  // drive, accumulate, model_layout, model_params
     return p;
 }
 
@@ -62,6 +62,8 @@ GpuTables build_gpu_tables(const Binding& b, const Mesh& rest, const DeformerSet
     t.rest_lattice.reserve(b.rest_lattice.size());
     for (glm::vec3 v : b.rest_lattice) t.rest_lattice.push_back(v4(v));
     for (glm::vec3 c : model_definition(b.model).pivots(b.lattice)) t.pivots.push_back(v4(c));
+    t.cell_data = b.cell_data;
+    if (t.cell_data.empty()) t.cell_data.emplace_back(0.0f);  // a binding is never empty
     t.pinned.assign(b.rest_lattice.size(), 0);
     for (std::size_t v = 0; v < b.pinned.size() && v < t.pinned.size(); ++v) t.pinned[v] = b.pinned[v];
     const std::size_t vertices = rest.positions.size();

@@ -21,6 +21,7 @@ struct GpuTables {
     std::vector<glm::uvec4> bin_entries;    // per bin entry: triangle, its 3 vertex indices
     std::vector<glm::vec4> rest_lattice;    // per lattice vertex
     std::vector<glm::vec4> pivots;          // per cell: the model's pivots
+    std::vector<glm::vec4> cell_data;       // Binding::cell_data, at least one element
     std::vector<std::uint32_t> pinned;      // per lattice vertex: 0/1
     std::vector<float> rest_vertices;       // per mesh vertex: position xyz, normal xyz
 };

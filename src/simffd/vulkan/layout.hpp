@@ -19,9 +19,10 @@ using uint = std::uint32_t;
 
 // std140/std430 agree with these C++ layouts only while every member keeps its size.
 static_assert(sizeof(vec4) == 16 && sizeof(mat4) == 64 && sizeof(ivec4) == 16);
-static_assert(sizeof(GpuParams) == 320);
+static_assert(sizeof(GpuParams) == 352);
 static_assert(offsetof(GpuParams, object_to_world) == 96);
 static_assert(offsetof(GpuParams, relax) == 304);
+static_assert(offsetof(GpuParams, model_params) == 320);
 static_assert(sizeof(AveragePush) == 24);
 static_assert(sizeof(AverageFacesPush) == 16);
 static_assert(sizeof(DrivePush) == 8);

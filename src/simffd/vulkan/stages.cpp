@@ -44,9 +44,12 @@ void VulkanDeformer::Impl::build_static_sets() {
     static_pool = create_pool(device, 8, 7);
     const BufferRange p = whole(params);
 
-    drive_set = allocate_set(device, static_pool, *drive_kernel);
-    const BufferRange drive_bindings[] = {whole(face_values), whole(drive), whole(state)};
-    detail::write_set(device, drive_set, p, drive_bindings);
+    if (drive_kernel) {  // simulated models (gpu_models.cpp)
+        drive_set = allocate_set(device, static_pool, *drive_kernel);
+        const BufferRange drive_bindings[] = {whole(face_values), whole(drive), whole(state),
+                                              whole(cell_data)};
+        detail::write_set(device, drive_set, p, drive_bindings);
+    }
 
     if (lattice_kernel) {  // models with a lattice kernel (gpu_models.cpp)
         lattice_set = allocate_set(device, static_pool, *lattice_kernel);
@@ -431,10 +434,16 @@ VulkanDeformer::DispatchShapes VulkanDeformer::dispatch_shapes() const {
     const std::uint32_t cells = std::uint32_t(m.binding.lattice.cell_count());
     const std::uint32_t lattice_vertices = std::uint32_t(m.binding.lattice.vertex_count());
     if (m.simulated) {
-        d.deform.invocations =
-            m.drive_kernel->dispatched_invocations(cells) +
-            (m.lattice_kernel ? m.lattice_kernel->dispatched_invocations(lattice_vertices) : 0);
-        d.deform.dispatches = 2;
+        d.deform.invocations = m.drive_kernel->dispatched_invocations(cells);
+        d.deform.dispatches = 1;
+        if (m.spring_kernel) {  // the sheet's spring sweeps replace the lattice kernel
+            const auto sweeps = std::uint32_t(m.settings.sheet.spring_iterations);
+            d.deform.invocations += sweeps * m.spring_kernel->dispatched_invocations(lattice_vertices);
+            d.deform.dispatches += sweeps;
+        } else if (m.lattice_kernel) {
+            d.deform.invocations += m.lattice_kernel->dispatched_invocations(lattice_vertices);
+            d.deform.dispatches += 1;
+        }
     }
     // Relaxation (per lattice vertex, K iterations), then the stats: no mesh data.
     const std::uint32_t edges = std::uint32_t(m.binding.springs.edges.size());
