@@ -39,7 +39,7 @@ inline const Mesh& sheet(long vertices) {
 inline std::vector<glm::vec3> bent_match_lattice(const Lattice& lattice) {
     std::vector<glm::vec2> bend(std::size_t(lattice.cells.z), glm::vec2(0.01f, 1.0f / lattice.cells.z));
     std::vector<glm::vec3> out;
-    match_lattice(lattice, bend, Anchor::start, out);
+    match_lattice(lattice, bend, Anchor::start, RelaxParams{}.tau, out);
     return out;
 }
 

@@ -130,7 +130,8 @@ void stage_cpu(benchmark::State& state) {
                 for (std::size_t c = 0; c < drive.size(); ++c)
                     for (int a = 0; a < 2; ++a)
                         state_out[c][a] = st.state[c][a] + drive[c][a] * kStepDt;
-                match_lattice(b.lattice, state_out, settings.match.anchor, lattice_out);
+                match_lattice(b.lattice, state_out, settings.match.anchor, settings.relax.tau,
+                              lattice_out);
             } else {
                 sheet_drive(b.lattice, st.face_values, settings.sheet, drive);
                 for (std::size_t c = 0; c < drive.size(); ++c)

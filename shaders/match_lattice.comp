@@ -13,6 +13,15 @@ layout(std430, binding = SIMFFD_LATTICE_REST) readonly buffer Rest { vec4 rest[]
 layout(std430, binding = SIMFFD_LATTICE_PIVOTS) readonly buffer Pivots { vec4 pivots[]; };
 layout(std430, binding = SIMFFD_LATTICE_DEFORMED) writeonly buffer Deformed { vec4 deformed[]; };
 
+// Where cell k turns: its rest pivot, moved toward the cooler side (match_bent_pivot); the
+// most a bend may stretch a fibre is the relaxation's τ.
+vec3 cell_pivot(int k) {
+    vec2 half_extent = 0.5 * params.lattice_cell_size.xy * vec2(params.lattice_cells.xy);
+    vec2 off = simffd_bend_pivot_offset(state[k], half_extent, params.lattice_cell_size.z,
+                                        params.relax.x);
+    return pivots[k].xyz + off.x * params.lattice_x.xyz + off.y * params.lattice_y.xyz;
+}
+
 // Rotation of cell k, reversed (sign −1) for slices below the anchor; the rotation vector
 // is match_rotation_vector: ω = −θy·e_x + θx·e_y.
 mat3 cell_rotation(int k, float sign) {
@@ -37,14 +46,14 @@ void main() {
     vec3 b = vec3(0.0);
     if (slice > anchor) {
         for (int s = anchor + 1; s <= slice; ++s) {
-            vec3 c = pivots[s - 1].xyz;
+            vec3 c = cell_pivot(s - 1);
             mat3 R = cell_rotation(s - 1, 1.0);
             b = A * (c - R * c) + b;
             A = A * R;
         }
     } else {
         for (int s = anchor - 1; s >= slice; --s) {
-            vec3 c = pivots[s].xyz;
+            vec3 c = cell_pivot(s);
             mat3 R = cell_rotation(s, -1.0);
             b = A * (c - R * c) + b;
             A = A * R;

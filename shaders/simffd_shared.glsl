@@ -234,6 +234,22 @@ SIMFFD_FN vec2 simffd_limit_bend(vec2 bend, vec2 inverse_limits) {
     return e > 1.0f ? bend * (1.0f / e) : bend;
 }
 
+// Match only: where cell k turns, as a lateral offset (along e_x, e_y) of its pivot from the
+// cross-section centre. Turning θ about the centre stretches the cooler outer fibres by
+// e = (|θx|·s_x/2 + |θy|·s_y/2)/h_z and compresses the hotter ones by as much. The burning
+// side contracts (paper §4); the cooler side should not lengthen beyond what the relaxation
+// accepts. So when e > `max_stretch` (the relaxation's τ), the pivot moves from the centre
+// toward the cooler corner (−sign θx·s_x/2, −sign θy·s_y/2) by the fraction λ = 1 − τ/e:
+// the cooler fibres then stretch by exactly τ (to first order; the exact stretch,
+// h·cos(θ/2) + 2u·sin(θ/2) over h, is smaller), the hotter ones shorten by 2e − τ, and no
+// spring of the cell is left for the relaxation. `half_extent` = (s_x, s_y)/2, `h` = h_z.
+SIMFFD_FN vec2 simffd_bend_pivot_offset(vec2 bend, vec2 half_extent, float h, float max_stretch) {
+    float e = (abs(bend.x) * half_extent.x + abs(bend.y) * half_extent.y) / h;
+    if (!(e > max_stretch)) return vec2(0.0f);
+    float lambda = 1.0f - max_stretch / e;
+    return vec2(-lambda * sign(bend.x) * half_extent.x, -lambda * sign(bend.y) * half_extent.y);
+}
+
 // Falloff window across the fold axis, `b` in cells, `f` the half-width in cells.
 SIMFFD_FN float simffd_window(float b, float f, int shape) {
     if (shape == SIMFFD_WINDOW_GAUSSIAN) {

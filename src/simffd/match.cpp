@@ -73,8 +73,14 @@ glm::vec3 match_pivot(const Lattice& l, int k) {
            (0.5f * float(l.cells.y - 1) * l.cell_size().y) * l.frame.y;
 }
 
+glm::vec3 match_bent_pivot(const Lattice& l, int k, glm::vec2 bend, float max_stretch) {
+    const glm::vec2 off = shared::simffd_bend_pivot_offset(
+        bend, 0.5f * glm::vec2(l.extent.x, l.extent.y), l.cell_size().z, max_stretch);
+    return match_pivot(l, k) + off.x * l.frame.x + off.y * l.frame.y;
+}
+
 void match_lattice(const Lattice& l, std::span<const glm::vec2> bend, Anchor anchor,
-                   std::vector<glm::vec3>& deformed) {
+                   float max_stretch, std::vector<glm::vec3>& deformed) {
     const int n = l.cells.z;
     if (bend.size() != std::size_t(n)) throw Error("match: one bend per cell is needed");
     deformed = l.rest_vertices();
@@ -88,7 +94,7 @@ void match_lattice(const Lattice& l, std::span<const glm::vec2> bend, Anchor anc
             }
     };
     auto compose = [&](glm::mat3& A, glm::vec3& b, int cell, float sign) {
-        const glm::vec3 c = match_pivot(l, cell);
+        const glm::vec3 c = match_bent_pivot(l, cell, bend[cell], max_stretch);
         const glm::mat3 R = shared::simffd_rotation(sign * match_rotation_vector(l, bend[cell]));
         b = A * (c - R * c) + b;
         A = A * R;
@@ -157,7 +163,7 @@ const ModelDefinition& match_model_definition() {
         },
         .deform = [](const Binding& b, std::span<const glm::vec2> state, const DeformerSettings& s,
                      std::vector<glm::vec3>& deformed) {
-            match_lattice(b.lattice, state, s.match.anchor, deformed);
+            match_lattice(b.lattice, state, s.match.anchor, s.relax.tau, deformed);
         },
     };
     return definition;

@@ -48,10 +48,17 @@ SIMFFD_API glm::vec3 match_rotation_vector(const Lattice& lattice, glm::vec2 ben
 // The rest pivot of cell k's rotation: the centre of its cross-section, on the lattice axis.
 SIMFFD_API glm::vec3 match_pivot(const Lattice& lattice, int k);
 
+// Where cell k turns for the bend θ: its rest pivot, moved toward the cooler side when the
+// bend would stretch the cooler fibres by more than `max_stretch` (simffd_bend_pivot_offset).
+SIMFFD_API glm::vec3 match_bent_pivot(const Lattice& lattice, int k, glm::vec2 bend,
+                                      float max_stretch);
+
 // The bent lattice: slices built outward from the anchor slice by the chain of per-cell
-// rotations about the rest cell centres (docs/design.md §4). Each slice moves rigidly.
+// rotations about match_bent_pivot (docs/design.md §4). Each slice moves rigidly.
+// `max_stretch` is the most a bend may lengthen a fibre: the relaxation's τ in the deformer
+// (RelaxParams::tau); a large value (e.g. 1e30) keeps every pivot on the axis.
 SIMFFD_API void match_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,
-                              std::vector<glm::vec3>& deformed);
+                              float max_stretch, std::vector<glm::vec3>& deformed);
 
 // (s_x, s_y) / (2·h_z·max_bend_strain), the simffd_limit_bend argument; zero when off.
 SIMFFD_API glm::vec2 match_bend_limits(const Lattice& lattice, const MatchParams& params);

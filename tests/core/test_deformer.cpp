@@ -276,7 +276,7 @@ TEST(Deformer, StagesAgreeWithStandAloneFunctions) {
             EXPECT_NEAR(st.state[k].y, 2.0f * 0.5f * drive[k].y, 1e-6f + 1e-5f * std::abs(drive[k].y));
         }
         std::vector<glm::vec3> lat;
-        if (mdl == Model::match) match_lattice(b.lattice, st.state, s.match.anchor, lat);
+        if (mdl == Model::match) match_lattice(b.lattice, st.state, s.match.anchor, s.relax.tau, lat);
         else sheet_lattice(b.lattice, st.state, s.sheet, lat, 1);
         EXPECT_TRUE(bit_equal_vec(lat, st.lattice_deformed));
         std::vector<glm::vec3> rel = st.lattice_deformed;

@@ -43,7 +43,7 @@ Case bent_match() {
     const Mesh mesh = make_matchstick(2000);
     Case c{fit_match_lattice(mesh.view(), 20), {}};
     std::vector<glm::vec2> bend(20, glm::vec2(0.03f, 0.09f));  // ~110° overall, both axes
-    match_lattice(c.lattice, bend, Anchor::start, c.deformed);
+    match_lattice(c.lattice, bend, Anchor::start, RelaxParams{}.tau, c.deformed);
     return c;
 }
 

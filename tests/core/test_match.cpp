@@ -170,7 +170,7 @@ TEST(MatchLattice, SlicesStayRigidAndAnchorIsBitExact) {
             std::vector<glm::vec2> bend(N);
             for (auto& b : bend) b = glm::vec2(rng.uni(-0.3f, 0.3f), rng.uni(-0.3f, 0.3f));
             std::vector<glm::vec3> def;
-            match_lattice(l, bend, a, def);
+            match_lattice(l, bend, a, RelaxParams{}.tau, def);
             auto rest = l.rest_vertices();
             ASSERT_EQ(def.size(), rest.size());
             const float S = lattice_size(l) + glm::length(l.frame.origin);
@@ -201,7 +201,7 @@ TEST(MatchLattice, ChainMatchesSpecFormula) {
             std::vector<glm::vec2> bend(N);
             for (auto& b : bend) b = glm::vec2(rng.uni(-0.25f, 0.25f), rng.uni(-0.25f, 0.25f));
             std::vector<glm::vec3> def;
-            match_lattice(l, bend, a, def);
+            match_lattice(l, bend, a, 1e30f, def);  // pivots on the axis
             const int as = anchor_slice(l, a);
             auto rest = l.rest_vertices();
             const double S = lattice_size(l);
@@ -240,7 +240,7 @@ TEST(MatchLattice, SingleBentCellTurnsOnlyTheFarPart) {
     const float S = lattice_size(l);
     for (Anchor a : {Anchor::start, Anchor::end}) {
         std::vector<glm::vec3> def;
-        match_lattice(l, bend, a, def);
+        match_lattice(l, bend, a, RelaxParams{}.tau, def);
         for (int s = 0; s <= N; ++s) {
             float dy = 0.0f, moved = 0.0f;
             for (int j = 0; j < 2; ++j)
@@ -265,7 +265,7 @@ TEST(MatchLattice, ZeroBendIsIdentity) {
     std::vector<glm::vec2> bend(20, glm::vec2(0.0f));
     for (Anchor a : {Anchor::start, Anchor::end, Anchor::middle}) {
         std::vector<glm::vec3> def;
-        match_lattice(l, bend, a, def);
+        match_lattice(l, bend, a, RelaxParams{}.tau, def);
         auto rest = l.rest_vertices();
         EXPECT_LE(max_dist(def, rest), 1e-5f * (lattice_size(l) + glm::length(l.frame.origin)));
     }

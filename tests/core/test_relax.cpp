@@ -190,7 +190,7 @@ TEST(Relax, ConvergesWithPinnedAnchorOnBentMatch) {
     std::vector<glm::vec2> bend(N);
     for (auto& b : bend) b = glm::vec2(rng.uni(-0.5f, 0.5f), rng.uni(-0.5f, 0.5f));
     std::vector<glm::vec3> p;
-    match_lattice(l, bend, Anchor::start, p);
+    match_lattice(l, bend, Anchor::start, 1e30f, p);  // pivots on the axis: over-stretched
     for (auto& v : p) v += rng.vec(-0.03f, 0.03f);
     auto pins = match_pinned(l, Anchor::start);
     for (std::size_t v = 0; v < p.size(); ++v) {

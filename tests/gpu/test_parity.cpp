@@ -103,7 +103,8 @@ StageData cpu_stages_from_gpu_inputs(const CpuDeformer& cpu, const Scenario& s, 
         e.state[c] = shared::simffd_limit_bend(e.state[c], bend_limits);
     }
     if (match)
-        match_lattice(b.lattice, gpu.state, s.settings.match.anchor, e.lattice_deformed);
+        match_lattice(b.lattice, gpu.state, s.settings.match.anchor, s.settings.relax.tau,
+                     e.lattice_deformed);
     else if (s.settings.sheet.method == SheetMethod::springs) {  // warm start, as the deformer
         e.lattice_deformed = gpu_previous_lattice;
         sheet_springs(b.lattice, b.springs, gpu.state, s.settings.sheet, e.lattice_deformed);

@@ -28,6 +28,7 @@ using glm::floor;
 using glm::sqrt;
 using glm::max;
 using glm::min;
+using glm::sign;
 using glm::sin;
 using glm::transpose;
 
