@@ -154,6 +154,8 @@ int run_cli(int argc, char** argv) {
             // No thresholds: a cell bends toward its hotter face by the difference alone.
             scene.deformer.match.temperature_threshold = 0.0f;
             scene.deformer.match.pyrolysis_threshold = 0.0f;
+            // And the library's bend-strain limit, not the built-in matchstick's look.
+            scene.deformer.match.max_bend_strain = MatchParams{}.max_bend_strain;
         } else if (target == "match" || target == "sheet") {
             scene = builtin_scene(target);
         } else if (!target.empty()) {

@@ -26,9 +26,13 @@ struct MatchParams {
     float temperature_threshold = 550.0f; // K: both faces at least this hot
     float pyrolysis_threshold = 1e-3f;    // 1/s: both faces at least this active
     float max_angle = 0.0f;               // rad per cell and axis; 0 = no clamp
-    // The largest fibre strain one cell's bend may cause across the lattice's cross-section
-    // (simffd_limit_bend): thick objects bend less per cell instead of tearing. 0 = no limit.
-    float max_bend_strain = 0.15f;
+    // The largest bend strain e = (|θx|·s_x + |θy|·s_y)/(2·h_z) of one cell, the fibre strain
+    // its bend would cause about the cross-section's centre (simffd_limit_bend). The cell
+    // turns about a pivot moved toward its cooler side (simffd_bend_pivot_offset), so its
+    // cooler fibres lengthen by at most τ and its hotter ones shorten by up to 2e − τ: the
+    // default 0.3 lets the burning side shrink to half its length (τ = 0.1), well short of
+    // inverting a tetrahedron; thick objects bend less per cell. 0 = no limit.
+    float max_bend_strain = 0.3f;
     bool instantaneous = false;           // θ = D instead of θ += D·dt (tests, art)
     Anchor anchor = Anchor::start;
 };

@@ -12,6 +12,9 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
+
+#include <simffd/detail/shared_math.hpp>
 
 #include "test_util.hpp"
 
@@ -274,6 +277,92 @@ TEST(MatchLattice, ZeroBendIsIdentity) {
 // ---------------------------------------------------------------------------------------
 // Observable behaviour through CpuDeformer
 
+// ---------------------------------------------------------------------------------------
+// Where a cell turns (docs/design.md §4): toward its cooler side, so that its cooler fibres
+// lengthen by at most τ
+
+TEST(MatchLattice, PivotOffsetFormula) {
+    using shared::simffd_bend_pivot_offset;
+    const glm::vec2 half(0.5f, 0.25f);
+    const float h = 0.2f, tau = 0.1f;
+    // e = (|θx|·0.5 + |θy|·0.25)/0.2 = 0.0875 ≤ τ: the pivot stays on the axis, bit for bit.
+    EXPECT_EQ(simffd_bend_pivot_offset(glm::vec2(0.02f, -0.03f), half, h, tau), glm::vec2(0.0f));
+    EXPECT_EQ(simffd_bend_pivot_offset(glm::vec2(0.0f), half, h, tau), glm::vec2(0.0f));
+    EXPECT_EQ(simffd_bend_pivot_offset(glm::vec2(0.0f), half, h, 0.0f), glm::vec2(0.0f));
+    // e = (0.05 + 0.03)/0.2 = 0.4: λ = 1 − τ/e = 0.75 of the way to the cooler corner
+    // (−sign θx·s_x/2, −sign θy·s_y/2) = (−0.5, +0.25).
+    const glm::vec2 theta(0.1f, -0.12f);
+    glm::vec2 off = simffd_bend_pivot_offset(theta, half, h, tau);
+    EXPECT_NEAR(off.x, -0.375f, 1e-6f);
+    EXPECT_NEAR(off.y, 0.1875f, 1e-6f);
+    // The cooler corner's fibre then lengthens by (1 − λ)·e = τ (first order).
+    const glm::vec2 cool(-half.x, half.y);
+    EXPECT_NEAR(-glm::dot(theta, cool - off) / h, tau, 1e-6f);
+    // τ = 0: the pivot is the cooler corner itself.
+    off = simffd_bend_pivot_offset(theta, half, h, 0.0f);
+    EXPECT_NEAR(off.x, -0.5f, 1e-6f);
+    EXPECT_NEAR(off.y, 0.25f, 1e-6f);
+    // A bend about one axis moves the pivot along the other only (exact zero).
+    off = simffd_bend_pivot_offset(glm::vec2(0.2f, 0.0f), half, h, tau);
+    EXPECT_EQ(off.y, 0.0f);
+    EXPECT_LT(off.x, 0.0f);
+    // Non-finite input keeps the pivot on the axis (NaN fails e > τ).
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_EQ(simffd_bend_pivot_offset(glm::vec2(nan, 0.0f), half, h, tau), glm::vec2(0.0f));
+}
+
+TEST(MatchLattice, BentPivotStretchesNoSpringBeyondTau) {
+    // Thin and thick cross-sections (s/(2h) from 0.5 to 10), random bends about both axes up
+    // to a bend strain e = 0.45, every τ: the bent lattice stretches no spring beyond (1+τ),
+    // and no tetrahedron inverts. The same bends about the cross-section's centre stretch
+    // the cooler fibres by up to e (what the relaxation used to have to undo, and failed to
+    // on thick meshes).
+    Rng rng(57);
+    for (float width : {0.25f, 1.0f, 2.5f, 5.0f})  // length 5 over 20 cells: h = 0.25
+        for (float tau : {0.0f, 0.05f, 0.1f})
+            for (int trial = 0; trial < 4; ++trial) {
+                SCOPED_TRACE("width " + std::to_string(width) + " tau " + std::to_string(tau));
+                const int N = 20;
+                Lattice l = make_lattice(random_frame(rng), glm::vec3(width, 0.7f * width, 5.0f),
+                                         glm::ivec3(1, 1, N));
+                const float h = l.cell_size().z;
+                const glm::vec2 half = 0.5f * glm::vec2(l.extent.x, l.extent.y);
+                auto strain = [&](glm::vec2 b) {
+                    return (std::abs(b.x) * half.x + std::abs(b.y) * half.y) / h;
+                };
+                std::vector<glm::vec2> bend(N);
+                float e_max = 0.0f, theta_max = 0.0f;
+                for (auto& b : bend) {
+                    const glm::vec2 t(rng.uni(-1.0f, 1.0f), rng.uni(-1.0f, 1.0f));
+                    b = t * (rng.uni(0.0f, 0.45f) / strain(t));
+                    e_max = std::max(e_max, strain(b));
+                    theta_max = std::max(theta_max, glm::length(b));
+                }
+                const Springs springs = build_springs(l);
+                for (Anchor a : {Anchor::start, Anchor::middle}) {
+                    std::vector<glm::vec3> bent, centred;
+                    match_lattice(l, bend, a, tau, bent);
+                    match_lattice(l, bend, a, 1e30f, centred);
+                    EXPECT_LE(max_stretch(springs, bent), 1.0f + tau + 1e-5f);
+                    EXPECT_GT(max_stretch(springs, centred), 1.0f + tau + 0.05f)
+                        << "premise: about the centre these bends over-stretch";
+                    EXPECT_EQ(count_inverted_tets(l, bent), 0u);
+                    // The hotter fibres shorten by about 2e − τ; exactly, to h·cos(θ/2) − 2u·sin(θ/2)
+                    // at a distance u from the turning axis: 1 − cos(θ/2) ≤ θ²/8 more.
+                    float shortest = 2.0f;
+                    for (std::size_t i = 0; i < springs.edges.size(); ++i) {
+                        const glm::uvec2 e = springs.edges[i];
+                        shortest = std::min(shortest, glm::length(bent[e.x] - bent[e.y]) /
+                                                          springs.edge_rest_lengths[i]);
+                    }
+                    EXPECT_GT(shortest,
+                              1.0f - (2.0f * e_max - tau) - theta_max * theta_max / 8.0f - 1e-3f);
+                    EXPECT_LT(shortest, 1.0f - (2.0f * e_max - tau) + 0.02f)
+                        << "premise: the hotter side does shorten";
+                }
+            }
+}
+
 TEST(MatchDeformer, UniformTemperatureDoesNotBend) {
     MatchRun r;
     StageData s = r.run(uniform(900.0f), uniform(0.02f), 3);
@@ -453,4 +542,43 @@ TEST(MatchDeformer, HeatOnlyFarHalfKeepsNearHalfStraight) {
     for (int k = 0; k <= N / 2 - 2; ++k)
         EXPECT_LE(glm::length(r.slice_shift(s, k)), 1e-5f * r.length()) << "slice " << k;
     EXPECT_GT(glm::dot(r.slice_shift(s, N), r.lattice.frame.y), 1e-2f * r.length());
+}
+
+TEST(MatchDeformer, ThickObjectBendsToTheLimitWithoutTearing) {
+    // A matchstick 20× thicker (s/(2h) ≈ 8, like a user's mesh normalized to the match's
+    // length), heated hard on +y every step: each cell's bend saturates at the bend-strain
+    // limit, and the bent lattice still stretches no spring beyond (1+τ) before relaxation,
+    // inverts nothing, and lifts the free end visibly.
+    MatchRun r;
+    for (auto& p : r.mesh.positions) p.y *= 20.0f, p.z *= 20.0f;
+    CpuDeformer d(r.mesh.view(), r.settings);
+    const Lattice& l = d.binding().lattice;
+    const float h = l.cell_size().z, tau = r.settings.relax.tau;
+    const glm::vec2 half = 0.5f * glm::vec2(l.extent.x, l.extent.y);
+    EXPECT_GT(half.y / h, 5.0f) << "premise: a thick cross-section";
+    const FieldFn T = gradient(800, 100, 0, 0.05f);  // ±100 K across the thick section
+    std::vector<float> t(r.mesh.positions.size()), pyro(t.size(), 0.01f);
+    for (std::size_t i = 0; i < t.size(); ++i) t[i] = T(r.mesh.positions[i]);
+    FieldsView fv{t.data(), pyro.data(), t.size(), FieldDomain::per_vertex};
+    StageData s;
+    float e_reached = 0.0f;
+    for (int step = 0; step < 40; ++step) {
+        d.step(fv, 0.25f);
+        d.read_stages(s);
+        EXPECT_LE(d.stats().max_stretch_before, 1.0f + tau + 1e-5f) << "step " << step;
+        EXPECT_EQ(d.stats().inverted_tets, 0u) << "step " << step;
+        for (auto b : s.state) {
+            const float e = (std::abs(b.x) * half.x + std::abs(b.y) * half.y) / h;
+            EXPECT_LE(e, r.settings.match.max_bend_strain * (1.0f + 1e-5f));
+            e_reached = std::max(e_reached, e);
+        }
+    }
+    EXPECT_GT(e_reached, 0.99f * r.settings.match.max_bend_strain) << "premise: the limit is reached";
+    glm::vec3 tip(0.0f);
+    for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 2; ++i) {
+            const auto v = l.vertex_index(i, j, l.cells.z);
+            tip += 0.25f * (s.lattice_relaxed[v] - d.binding().rest_lattice[v]);
+        }
+    EXPECT_GT(glm::length(tip), 0.03f * glm::length(l.extent)) << "bends visibly";
 }

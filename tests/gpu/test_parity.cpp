@@ -208,13 +208,31 @@ void run_parity(const std::shared_ptr<vk::Context>& ctx, const Scenario& s,
         if (::testing::Test::HasFailure()) break;
     }
     const StepStats cs = cpu.stats();
+    // The match's cells turn about pivots moved toward their cooler sides when the bend would
+    // stretch a fibre beyond τ (docs/design.md §4): count the GPU's last-step cells where the
+    // pivot moved, and the match scenarios must have some (that path is then compared above).
+    std::size_t moved_pivots = 0;
+    if (s.settings.model == Model::match) {
+        const Lattice& l = cpu.binding().lattice;
+        for (glm::vec2 b : g.state)
+            moved_pivots += shared::simffd_bend_pivot_offset(
+                                b, 0.5f * glm::vec2(l.extent.x, l.extent.y), l.cell_size().z,
+                                s.settings.relax.tau) != glm::vec2(0.0f);
+    }
     std::printf(
         "object size %.3g; max stage error: lattice %.3g, positions %.3g, normals %.3g; "
         "end to end: %.3g, %.3g, %.3g; stretch %.4f -> %.4f\n",
         size, stage_error[0], stage_error[1], stage_error[2], end_to_end_error[0],
         end_to_end_error[1], end_to_end_error[2], cs.max_stretch_before, cs.max_stretch_after);
-    // The scenario must actually deform and relax, or the comparison proves little.
-    EXPECT_GT(cs.max_stretch_before, 1.0f + s.settings.relax.tau);
+    // The scenario must actually deform and relax, or the comparison proves little. The match
+    // bends without stretching a spring beyond (1+τ), so its relaxation has nothing to do;
+    // its premise is the moved pivots instead (the sheet scenarios cover the relaxation).
+    if (s.settings.model == Model::match) {
+        EXPECT_GT(moved_pivots, 0u) << "premise: some match cell turns about a moved pivot";
+        EXPECT_LE(cs.max_stretch_before, 1.0f + s.settings.relax.tau + 1e-5f);
+    } else {
+        EXPECT_GT(cs.max_stretch_before, 1.0f + s.settings.relax.tau);
+    }
 }
 
 // Two deformers stepped with the same fields end with the same bits in every stage.
@@ -234,6 +252,19 @@ class Parity : public GpuTest {};
 
 TEST_F(Parity, MatchStageByStage) {
     run_parity(ctx_, match_scenario(3000));
+}
+
+TEST_F(Parity, ThickMatchTurnsAboutMovedPivots) {
+    // A matchstick 12× thicker (s/(2h) ≈ 5) under the default τ and the default bend-strain
+    // limit, heated for 12 steps: every bent cell's pivot leaves the axis (e > τ), the
+    // state saturates at the limit, and both backends build the same lattice.
+    Scenario s = match_scenario(2000);
+    for (auto& p : s.mesh.positions) p.y *= 12.0f, p.z *= 12.0f;
+    s.side = [](glm::vec3 p) { return p.z / (12.0f * 0.11f); };
+    s.settings.relax = RelaxParams{};
+    s.steps = 12;
+    s.dt = 0.5f;
+    run_parity(ctx_, s);
 }
 
 TEST_F(Parity, MatchPerTriangleFieldsAndMiddleAnchor) {
