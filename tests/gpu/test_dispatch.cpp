@@ -89,23 +89,38 @@ TEST_F(Dispatch, AveragingRerunsAreBitIdentical) {
 // A small lattice relaxes all K iterations in one dispatch (one workgroup, barriers in
 // between), a large one in K; either way the result is the CPU's relax of the same input.
 TEST_F(Dispatch, SmallLatticesRelaxInOneDispatch) {
+    // The match lattice (84 vertices) and a 12×10 sheet (286) relax in one dispatch, the 64×64
+    // sheet in K. The match's bend stretches no spring beyond (1+τ) (docs/design.md §4), so
+    // its relaxation leaves the lattice as it is; the small sheet's over-stretches.
     const Mesh match = make_matchstick(4000), sheet = make_sheet(4000);
-    DeformerSettings ms = bench_like(Model::match), ss = bench_like(Model::sheet);
-    ms.relax.tau = ss.relax.tau = 0.005f;
-    ms.relax.iterations = 7;
-    vk::VulkanDeformer small(ctx_, match.view(), ms), large(ctx_, sheet.view(), ss);
+    DeformerSettings ms = bench_like(Model::match), ss = bench_like(Model::sheet),
+                     small_ss = bench_like(Model::sheet);
+    ms.relax.tau = ss.relax.tau = small_ss.relax.tau = 0.005f;
+    ms.relax.iterations = small_ss.relax.iterations = 7;
+    small_ss.sheet.cells_x = 12;
+    small_ss.sheet.cells_y = 10;
+    vk::VulkanDeformer small(ctx_, match.view(), ms), large(ctx_, sheet.view(), ss),
+        small_sheet(ctx_, sheet.view(), small_ss);
     EXPECT_EQ(small.dispatch_shapes().relax.dispatches, 1u + 1u);  // relax + stats
+    EXPECT_EQ(small_sheet.dispatch_shapes().relax.dispatches, 1u + 1u);
     EXPECT_EQ(large.dispatch_shapes().relax.dispatches, std::uint32_t(ss.relax.iterations) + 1u);
     const Fields fm = burn_fields(match.positions, [](glm::vec3 p) { return p.z / 0.11f; }, 8, 2u);
     const Fields fs = burn_fields(sheet.positions, [](glm::vec3 p) { return p.z > 0 ? p.x : -p.x; }, 8, 2u);
-    for (auto [gpu, settings, fields] : {std::tuple{&small, &ms, &fm}, std::tuple{&large, &ss, &fs}}) {
+    for (auto [gpu, settings, fields] : {std::tuple{&small, &ms, &fm}, std::tuple{&large, &ss, &fs},
+                                         std::tuple{&small_sheet, &small_ss, &fs}}) {
         gpu->step(fields->view(), 1.0f);
         StageData g;
         gpu->read_stages(g);
         std::vector<glm::vec3> want = g.lattice_deformed;
         const Binding& b = gpu->binding();
         relax(b.springs, b.pinned, want, settings->relax);
-        EXPECT_GT(max_stretch(b.springs, g.lattice_deformed), 1.0f + settings->relax.tau);
+        if (settings->model == Model::match) {
+            EXPECT_LE(max_stretch(b.springs, g.lattice_deformed), 1.0f + settings->relax.tau);
+            EXPECT_GT(max_stretch(b.springs, g.lattice_deformed), 1.0f + 0.5f * settings->relax.tau)
+                << "premise: the match bends";
+        } else {
+            EXPECT_GT(max_stretch(b.springs, g.lattice_deformed), 1.0f + settings->relax.tau);
+        }
         expect_close("relaxed lattice", g.lattice_relaxed, want, 1e-6f * object_size(b));
         if (ctx_->device_name().find("llvmpipe") != std::string::npos) {
             EXPECT_TRUE(same_bits(g.lattice_relaxed, want)) << "relaxation not bit-exact";
