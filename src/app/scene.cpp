@@ -25,9 +25,10 @@ Scene builtin_scene(const std::string& name) {
         // enough iterations to end within 2% of (1+τ) on thick user meshes too (a duck-shaped
         // mesh needs ~500; the 84-vertex lattice relaxes in one dispatch, docs/design.md §6).
         s.deformer.relax.iterations = 512;
-        // The thin match saturates the bend-strain limit: its look (tip at ~54° after 120
-        // frames) is this value's. User meshes (--mesh) get the library's, 0.3.
-        s.deformer.match.max_bend_strain = 0.155f;
+        // The thin match saturates the bend-strain limit, so its look is this value's: 0.15
+        // keeps its tip angle within 3.3° of what it was before the pivot moved toward the
+        // cooler side (docs/design.md §4). User meshes (--mesh) get the library's, 0.3.
+        s.deformer.match.max_bend_strain = 0.15f;
         s.camera.margin = 1.2f;
         s.camera.target_offset = {0.0f, 0.0f, 0.3f};
     } else if (name == "sheet") {
