@@ -21,9 +21,10 @@ Scene builtin_scene(const std::string& name) {
     s.name = name;
     if (name == "match") {
         s.model = Model::match;
-        // Library defaults for the match (alpha, beta, thresholds); the relaxation gets
-        // enough iterations to end within 2% of (1+τ) on thick user meshes too (a duck-shaped
-        // mesh needs ~500; the 84-vertex lattice relaxes in one dispatch, docs/design.md §6).
+        // Library defaults for the match (alpha, beta, thresholds). The bend itself stretches
+        // no spring beyond (1+τ) (pivots moved toward the cooler side, docs/design.md §4); the
+        // relaxation keeps 512 iterations for what else may stretch (the 84-vertex lattice
+        // relaxes in one dispatch, §6).
         s.deformer.relax.iterations = 512;
         // The thin match saturates the bend-strain limit, so its look is this value's: 0.15
         // keeps its tip angle within 3.3° of what it was before the pivot moved toward the
