@@ -26,9 +26,13 @@ struct MatchParams {
     float temperature_threshold = 550.0f; // K: both faces at least this hot
     float pyrolysis_threshold = 1e-3f;    // 1/s: both faces at least this active
     float max_angle = 0.0f;               // rad per cell and axis; 0 = no clamp
-    // The largest fibre strain one cell's bend may cause across the lattice's cross-section
-    // (simffd_limit_bend): thick objects bend less per cell instead of tearing. 0 = no limit.
-    float max_bend_strain = 0.15f;
+    // The largest bend strain e = (|θx|·s_x + |θy|·s_y)/(2·h_z) of one cell, the fibre strain
+    // its bend would cause about the cross-section's centre (simffd_limit_bend). The cell
+    // turns about a pivot moved toward its cooler side (simffd_bend_pivot_offset), so its
+    // cooler fibres lengthen by at most τ and its hotter ones shorten by up to 2e − τ: the
+    // default 0.3 lets the burning side shrink to half its length (τ = 0.1), well short of
+    // inverting a tetrahedron; thick objects bend less per cell. 0 = no limit.
+    float max_bend_strain = 0.3f;
     bool instantaneous = false;           // θ = D instead of θ += D·dt (tests, art)
     Anchor anchor = Anchor::start;
 };
@@ -48,10 +52,17 @@ SIMFFD_API glm::vec3 match_rotation_vector(const Lattice& lattice, glm::vec2 ben
 // The rest pivot of cell k's rotation: the centre of its cross-section, on the lattice axis.
 SIMFFD_API glm::vec3 match_pivot(const Lattice& lattice, int k);
 
+// Where cell k turns for the bend θ: its rest pivot, moved toward the cooler side when the
+// bend would stretch the cooler fibres by more than `max_stretch` (simffd_bend_pivot_offset).
+SIMFFD_API glm::vec3 match_bent_pivot(const Lattice& lattice, int k, glm::vec2 bend,
+                                      float max_stretch);
+
 // The bent lattice: slices built outward from the anchor slice by the chain of per-cell
-// rotations about the rest cell centres (docs/design.md §4). Each slice moves rigidly.
+// rotations about match_bent_pivot (docs/design.md §4). Each slice moves rigidly.
+// `max_stretch` is the most a bend may lengthen a fibre: the relaxation's τ in the deformer
+// (RelaxParams::tau); a large value (e.g. 1e30) keeps every pivot on the axis.
 SIMFFD_API void match_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,
-                              std::vector<glm::vec3>& deformed);
+                              float max_stretch, std::vector<glm::vec3>& deformed);
 
 // (s_x, s_y) / (2·h_z·max_bend_strain), the simffd_limit_bend argument; zero when off.
 SIMFFD_API glm::vec2 match_bend_limits(const Lattice& lattice, const MatchParams& params);
