@@ -29,7 +29,8 @@ endforeach()
 add_library(simffd_app_io STATIC
     image.cpp image.hpp
     mesh_io.cpp mesh_io.hpp mesh_checks.cpp mesh_checks.hpp
-    scene.cpp scene.hpp)
+    scene.cpp scene.hpp
+    highlight_field.cpp highlight_field.hpp)
 target_include_directories(simffd_app_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(simffd_app_io
     PUBLIC simffd_burn nlohmann_json::nlohmann_json

@@ -82,8 +82,8 @@ int run_cli(int argc, char** argv) {
     const CLI::Validator finite_positive = number_in(0.0, 3.4e38, "(0, 3.4e38]");
     const CLI::Validator not_empty(
         [](std::string& text) -> std::string { return text.empty() ? "must not be empty" : ""; }, "");
-    CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, SCENE.json, or --mesh FILE");
-    std::string target, mesh_file, model, backend;
+    CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, highlight, SCENE.json, or --mesh FILE");
+    std::string target, mesh_file, model, backend, field;
     std::optional<std::string> out;
     std::optional<int> frames, width, height, substeps, contact_columns, contact_frames;
     std::optional<float> dt, tolerance;
@@ -91,9 +91,11 @@ int run_cli(int argc, char** argv) {
     std::optional<std::size_t> vertices;
     std::vector<float> ignite;
     bool verify = false, export_meshes = false, no_render = false, quiet = false;
-    run->add_option("scene", target, "match | sheet | path to a scene .json");
+    run->add_option("scene", target, "match | sheet | highlight | path to a scene .json");
     run->add_option("--mesh", mesh_file, "Mesh file to burn (OBJ, PLY, STL, OFF, glTF, ...)")->check(not_empty);
-    run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet"}));
+    run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet", "highlight"}));
+    run->add_option("--field", field, "The highlight model's field: height | curvature | FILE (one float per vertex)")
+        ->check(not_empty);
     run->add_option("--frames", frames, "Frames to simulate and render")->check(integer_in(1, 100000));
     run->add_option("--dt", dt, "Simulated seconds per frame")->check(number_in(0.0, 60.0, "(0, 60] s"));
     run->add_option("--substeps", substeps, "Burn + deform steps per frame")->check(integer_in(1, 1000));
@@ -122,7 +124,9 @@ int run_cli(int argc, char** argv) {
     // ---- scene ----
     CLI::App* scene_cmd = app.add_subcommand("scene", "Print a built-in scene as JSON (a starting point for SCENE.json)");
     std::string scene_name;
-    scene_cmd->add_option("name", scene_name, "match | sheet")->required()->check(CLI::IsMember({"match", "sheet"}));
+    scene_cmd->add_option("name", scene_name, "match | sheet | highlight")
+        ->required()
+        ->check(CLI::IsMember({"match", "sheet", "highlight"}));
 
     try {
         app.parse(argc, argv);
@@ -142,9 +146,10 @@ int run_cli(int argc, char** argv) {
         if (!model.empty() && mesh_file.empty())
             throw UsageError("--model applies to --mesh only (the scene's model is its \"model\" key)");
         Scene scene;
+        const auto builtin = [](const std::string& t) { return t == "match" || t == "sheet" || t == "highlight"; };
         if (!mesh_file.empty()) {
-            std::string m = !model.empty() ? model : (target == "sheet" ? "sheet" : "match");
-            if (!target.empty() && target != "match" && target != "sheet")
+            std::string m = !model.empty() ? model : (target.empty() ? "match" : target);
+            if (!target.empty() && !builtin(target))
                 throw UsageError("give either a scene file or --mesh, not both");
             scene = builtin_scene(m);
             scene.name = std::filesystem::path(mesh_file).stem().string();
@@ -154,12 +159,12 @@ int run_cli(int argc, char** argv) {
             // No thresholds: a cell bends toward its hotter face by the difference alone.
             scene.deformer.match.temperature_threshold = 0.0f;
             scene.deformer.match.pyrolysis_threshold = 0.0f;
-        } else if (target == "match" || target == "sheet") {
+        } else if (builtin(target)) {
             scene = builtin_scene(target);
         } else if (!target.empty()) {
             scene = load_scene_file(target);
         } else {
-            throw Error("nothing to run: give match, sheet, a scene .json, or --mesh FILE (see simffd run --help)");
+            throw Error("nothing to run: give match, sheet, highlight, a scene .json, or --mesh FILE (see simffd run --help)");
         }
 
         RunSettings& r = scene.run;
@@ -182,6 +187,11 @@ int run_cli(int argc, char** argv) {
         if (vertices) scene.mesh.target_vertices = *vertices;
         if (contact_columns) r.contact_columns = *contact_columns;
         if (contact_frames) r.contact_frames = *contact_frames;
+        if (!field.empty()) {
+            if (scene.model != Model::highlight)
+                throw UsageError("--field applies to the highlight model (run highlight, or --model highlight)");
+            scene.field = field;
+        }
         if (r.verify && r.backend != "vulkan")
             throw Error("--verify compares the Vulkan backend with the CPU reference: it needs --backend vulkan");
 

@@ -12,12 +12,14 @@
 #include <span>
 
 #include <simffd/error.hpp>
+#include <simffd/models.hpp>
 #include <simffd/tets.hpp>
 #include <simffd/version.hpp>
 #include <simffd/vulkan.hpp>
 
 #include "frame_metrics.hpp"
 #include "gltf_export.hpp"
+#include "highlight_field.hpp"
 #include "image.hpp"
 #include "mesh_io.hpp"
 #include "output_dir.hpp"
@@ -125,18 +127,30 @@ StageErrors compare_stages(const StageData& g, const StageData& c) {
 }
 
 Mesh scene_mesh(const Scene& s) {
-    if (s.mesh.file.empty())
-        return s.model == Model::match ? make_matchstick(s.mesh.target_vertices)
-                                       : make_sheet(s.mesh.target_vertices);
-    Mesh mesh = load_mesh(s.mesh.file, import_limits_from_environment());
-    if (s.mesh.normalize) {
-        if (s.model == Model::match)
-            normalize_mesh(mesh, 5.0f, {2.5f, 0.0f, 0.0f});
-        else
-            normalize_mesh(mesh, 8.0f, {4.0f, 3.0f, 0.0f});
+    const bool builtin = s.mesh.file.empty();
+    Mesh mesh = builtin ? Mesh{} : load_mesh(s.mesh.file, import_limits_from_environment());
+    // Per model: the built-in mesh, or the longest extent and centre a file is scaled to.
+    const auto fit = [&](float longest, glm::vec3 center) {
+        if (!s.mesh.normalize) return;
+        normalize_mesh(mesh, longest, center);
         compute_vertex_normals(mesh);
+    };
+    switch (s.model) {
+        case Model::match:
+            if (builtin) return make_matchstick(s.mesh.target_vertices);
+            fit(5.0f, {2.5f, 0.0f, 0.0f});
+            return mesh;
+        case Model::sheet:
+            if (builtin) return make_sheet(s.mesh.target_vertices);
+            fit(8.0f, {4.0f, 3.0f, 0.0f});
+            return mesh;
+        case Model::highlight:
+            if (builtin) return make_highlight_mesh(s.mesh.target_vertices);
+            fit(4.0f, {0.0f, 0.0f, 2.0f});
+            return mesh;
+        default:
+            throw Error(std::string("no scene mesh for the ") + model_definition(s.model).name + " model");
     }
-    return mesh;
 }
 
 namespace {
@@ -173,7 +187,9 @@ private:
     DeformerSettings settings_;
     std::vector<glm::vec3> world_, world_rest_, world_normals_, rest_normals_, base_;
     Bounds bounds_;
-    std::unique_ptr<burn::BurnSim> sim_;
+    std::unique_ptr<burn::BurnSim> sim_;  // null for Model::highlight: a static field instead
+    std::optional<HighlightField> field_;
+    double time_ = 0;  // simulated seconds
     // The normals stage on the GPU's own inputs (its positions, or its lattice for cof(F)
     // normals): a normal is a difference of positions across an edge, so end to end it
     // would magnify the positions' rounding by size/edge (1e4 on CAD meshes with slivers).
@@ -236,6 +252,16 @@ void SceneRun::load_inputs() {
     }
     world_ = world_rest_;
 
+    burnt_.assign(nv_, 0.0f);
+    base_.resize(nv_);
+    if (scene_.model == Model::highlight) {  // no fire: the field, mapped onto the proxy
+        field_ = load_highlight_field(scene_.field, mesh_);
+        settings_.highlight.low = field_->low, settings_.highlight.high = field_->high;
+        for (std::size_t v = 0; v < nv_; ++v)
+            colors_.push_back({highlight_color((field_->values[v] - field_->low) / (field_->high - field_->low)),
+                               0xff000000u});
+        return;
+    }
     // The igniter sits on the mesh: the whole free end of a match, the sheet's corner, or the
     // given world point snapped onto the surface (a point in empty space lights nothing).
     burn::Ignition ignition = scene_.ignition.ignition;
@@ -254,10 +280,8 @@ void SceneRun::load_inputs() {
                          ignition.point.y, ignition.point.z);
     }
     sim_ = std::make_unique<burn::BurnSim>(view, scene_.burn, ignition, run_.seed);
-    burnt_.assign(nv_, 0.0f);
 
     // Base colours: wood with a red head on the built-in match, paper on the sheet.
-    base_.resize(nv_);
     Bounds rb;
     for (auto& p : mesh_.positions) rb.add(p);
     const bool builtin_match = scene_.model == Model::match && scene_.mesh.file.empty();
@@ -320,7 +344,7 @@ void SceneRun::plan_outputs() {
         contact_indices_.push_back(n == 1 ? run_.frames - 1 : int(std::lround(double(i) * (run_.frames - 1) / (n - 1))));
     contact_indices_.erase(std::unique(contact_indices_.begin(), contact_indices_.end()), contact_indices_.end());
     animation_ = std::make_unique<AnimationExport>(world_rest_, rest_normals_, mesh_.indices, run_.frames, kFps);
-    colors_.resize(nv_);
+    colors_.resize(nv_);  // the highlight's field colours are set already
     export_colors_.resize(nv_);
     result_.device = totals_.device;
 }
@@ -341,9 +365,15 @@ void SceneRun::step_frame() {
     for (int s = 0; s < run_.substeps; ++s) {
         const bool last_substep = s == run_.substeps - 1;
         auto t = Clock::now();
-        sim_->step(world_, h);
+        FieldsView fields;
+        if (sim_) {
+            sim_->step(world_, h);
+            fields = sim_->fields();
+        } else {  // the static field in the temperature channel (simffd/highlight.hpp)
+            fields = {field_->values.data(), field_->values.data(), nv_, FieldDomain::per_vertex};
+        }
+        time_ += h;
         timers_.burn += ms_since(t);
-        const FieldsView fields = sim_->fields();
 
         // The deformer moves the mesh; with a renderer, the Vulkan backend's apply stage
         // writes straight into the renderer's vertex buffer.
@@ -387,12 +417,13 @@ void SceneRun::step_frame() {
             timers_.verify += ms_since(t);
         }
     }
-    std::copy(sim_->burnt_away().begin(), sim_->burnt_away().end(), burnt_.begin());
-
-    const burn::BurnSim& sim = *sim_;
-    for (std::size_t i = 0; i < nv_; ++i)
-        colors_[i] = burn_color(base_[i], sim.temperature()[i], sim.fuel()[i], scene_.burn.initial_fuel,
-                                sim.charred()[i] != 0, sim.pyrolysis_rate()[i]);
+    if (sim_) {
+        std::copy(sim_->burnt_away().begin(), sim_->burnt_away().end(), burnt_.begin());
+        const burn::BurnSim& sim = *sim_;
+        for (std::size_t i = 0; i < nv_; ++i)
+            colors_[i] = burn_color(base_[i], sim.temperature()[i], sim.fuel()[i], scene_.burn.initial_fuel,
+                                    sim.charred()[i] != 0, sim.pyrolysis_rate()[i]);
+    }
     if (!renderer_) return;
     auto t = Clock::now();
     if (!gpu_) {  // CPU backend: upload its positions to the same vertex buffer
@@ -411,12 +442,14 @@ void SceneRun::record_frame(int f) {
     const StepStats stats = primary_->stats();
     FrameRecord rec;
     rec.frame = f;
-    rec.time = sim_->time();
+    rec.time = sim_ ? sim_->time() : time_;
     rec.max_stretch = stats.max_stretch_after;
     rec.inverted_tets = stats.inverted_tets;
-    rec.max_temperature = sim_->stats().max_temperature;
-    rec.burning_fraction = sim_->stats().burning_fraction;
-    rec.charred_fraction = sim_->stats().charred_fraction;
+    if (sim_) {
+        rec.max_temperature = sim_->stats().max_temperature;
+        rec.burning_fraction = sim_->stats().burning_fraction;
+        rec.charred_fraction = sim_->stats().charred_fraction;
+    }
     metrics_->measure(world_, st.lattice_relaxed, rec);
     result_.frames.push_back(rec);
 
@@ -504,9 +537,13 @@ RunResult SceneRun::finish() {
     totals_.triangles = mesh_.indices.size() / 3;
     totals_.cells = primary_->binding().lattice.cells;
     totals_.lattice_vertices = primary_->binding().lattice.vertex_count();
-    totals_.simulated_seconds = sim_->time();
-    totals_.ignited = sim_->ever_ignited();
-    if (!totals_.ignited) {
+    totals_.simulated_seconds = sim_ ? sim_->time() : time_;
+    totals_.ignited = sim_ && sim_->ever_ignited();
+    if (field_) {
+        const StageData& st = gpu_ ? gpu_stages_ : cpu_->stages();
+        totals_.highlight = highlight_report(*field_, primary_->binding().lattice,
+                                             primary_->binding().rest_lattice, st.lattice_relaxed, st.face_values);
+    } else if (!totals_.ignited) {
         totals_.notes.push_back("nothing ignited: no vertex ever reached the ignition temperature");
         std::fprintf(stderr, "simffd: warning: nothing ignited (no vertex reached %g K); see ignition in the scene or --ignite\n",
                      double(scene_.burn.ignition_temperature));

@@ -82,6 +82,7 @@ json make_summary(const Scene& scene, const RunResult& result, const RunTotals& 
     sj["outputs"] = t.outputs;
     sj["notes"] = t.notes;
     sj["ignited"] = t.ignited;
+    if (!t.highlight.is_null()) sj["highlight"] = t.highlight;
     sj["per_frame"] = per_frame;
     return sj;
 }

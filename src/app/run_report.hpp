@@ -35,6 +35,7 @@ struct RunTotals {
     float camera_azimuth_deg = 0;     // as used: the scene's + the mesh heading
     nlohmann::json outputs = nlohmann::json::object();  // per output file: written / note
     std::vector<std::string> notes;   // optional outputs not made, and why
+    nlohmann::json highlight;         // Model::highlight: highlight_report(); null otherwise
 };
 
 nlohmann::json make_summary(const Scene& scene, const RunResult& result, const RunTotals& totals);

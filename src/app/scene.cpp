@@ -51,8 +51,21 @@ Scene builtin_scene(const std::string& name) {
         s.camera.elevation_deg = 40.0f;
         s.camera.margin = 1.25f;
         s.camera.target_offset = {0.0f, 0.0f, 0.15f};
+    } else if (name == "highlight") {
+        // No fire: the built-in ridged sphere shows its height, eased in over 8 s of 12; the
+        // relaxation only guards against a runaway (growth is the point: τ = e^{g/2}·1.5 − 1).
+        s.model = Model::highlight;
+        s.mesh.target_vertices = 6000;
+        s.deformer.highlight.gain = 1.2f;
+        s.deformer.highlight.ramp_time = 8.0f;
+        s.deformer.relax.tau = 1.8f;
+        s.field = "height";
+        s.run.frames = 60;
+        s.run.dt = 0.2f;
+        s.camera.elevation_deg = 8.0f;
+        s.camera.margin = 1.35f;
     } else {
-        throw Error("unknown built-in scene '" + name + "' (expected match or sheet)");
+        throw Error("unknown built-in scene '" + name + "' (expected match, sheet or highlight)");
     }
     return s;
 }
@@ -65,7 +78,8 @@ struct EnumNames;
 template <>
 struct EnumNames<Model> {
     static constexpr std::pair<Model, const char*> v[] = {{Model::match, "match"},
-                                                          {Model::sheet, "sheet"}};
+                                                          {Model::sheet, "sheet"},
+                                                          {Model::highlight, "highlight"}};
 };
 template <>
 struct EnumNames<Anchor> {
@@ -354,6 +368,15 @@ void describe_scene(Io& io, S& s) {
             r.field("omega", d.relax.omega);
             r.field("iterations", d.relax.iterations);
         });
+        x.object("highlight", [&](auto& h) {
+            h.field("cells_x", d.highlight.cells.x);
+            h.field("cells_y", d.highlight.cells.y);
+            h.field("cells_z", d.highlight.cells.z);
+            h.field("gain", d.highlight.gain);
+            h.field("radius", d.highlight.radius);
+            h.field("ramp_time", d.highlight.ramp_time);
+            h.field("keep_bounds", d.highlight.keep_bounds);
+        });
     });
     auto& b = s.burn;
     io.object("burn", [&](auto& x) {
@@ -416,6 +439,7 @@ void describe_scene(Io& io, S& s) {
         x.field("contact_columns", r.contact_columns);
         x.field("contact_frames", r.contact_frames);
     });
+    io.field("field", s.field);
 }
 
 }  // namespace
@@ -434,7 +458,7 @@ Scene scene_from_json(const json& j) {
         // A file starts from the built-in scene of its model.
         Model model = Model::match;
         top.field("model", model);
-        s = builtin_scene(model == Model::match ? "match" : "sheet");
+        s = builtin_scene(enum_name(model));  // every named model has a built-in scene
         describe_scene(top, s);
     }
     validate_scene(s);

@@ -61,9 +61,12 @@ struct Scene {
     IgnitionSettings ignition;
     CameraSettings camera;
     RunSettings run;
+    // Model::highlight: the field shown (height | curvature | a file, highlight_field.hpp);
+    // its low/high are set from the field's range when the run starts.
+    std::string field = "height";
 };
 
-// The built-in scenes: "match", "sheet". Throws simffd::Error for another name.
+// The built-in scenes: "match", "sheet", "highlight". Throws simffd::Error for another name.
 Scene builtin_scene(const std::string& name);
 
 // JSON both ways. from_json starts from the built-in scene of the given "model" (or

@@ -4,6 +4,7 @@ add_library(simffd_core
     binding.cpp
     deformer.cpp
     fields.cpp
+    highlight.cpp
     inverse.cpp
     lattice.cpp
     lattice_model.cpp

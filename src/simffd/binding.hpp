@@ -16,9 +16,10 @@
 namespace simffd {
 
 // match and sheet are driven by the fields (docs/design.md §4, §5); lattice is the plain FFD of
-// every DCC tool: the caller sets the deformed lattice (Deformer::set_lattice), no fields.
+// every DCC tool: the caller sets the deformed lattice (Deformer::set_lattice), no fields;
+// highlight grows the cells where a caller's scalar field is high (simffd/highlight.hpp).
 // Each model is defined once (simffd/models.hpp).
-enum class Model { match, sheet, lattice };
+enum class Model { match, sheet, lattice, highlight };
 
 // Proxy-face numbering. Match: face = 4·k + side, side 0:+x 1:−x 2:+y 3:−y.
 // Sheet: face = 2·(i + n_x·j) + side, side 0: top (+z) 1: bottom (−z).

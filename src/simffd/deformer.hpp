@@ -12,6 +12,7 @@
 #include <simffd/binding.hpp>
 #include <simffd/export.hpp>
 #include <simffd/fields.hpp>
+#include <simffd/highlight.hpp>
 #include <simffd/lattice.hpp>
 #include <simffd/match.hpp>
 #include <simffd/mesh.hpp>
@@ -40,6 +41,7 @@ struct DeformerSettings {
     glm::mat4 object_to_world{1.0f}; // applied on top of the deformation (docs/design.md §1)
     NormalMode normals = NormalMode::smooth;  // how output normals are made (normals.hpp)
     int threads = 0;                 // CPU threads, 0 = hardware concurrency
+    HighlightParams highlight;       // Model::highlight (simffd/highlight.hpp)
 };
 
 // Throws simffd::Error for any parameter out of its documented range.

@@ -11,6 +11,7 @@
 #include <simffd/deformer.hpp>
 #include <simffd/error.hpp>
 #include <simffd/fields.hpp>
+#include <simffd/highlight.hpp>
 #include <simffd/inverse.hpp>
 #include <simffd/lattice.hpp>
 #include <simffd/match.hpp>

@@ -6,6 +6,8 @@
 #include <simffd/match.hpp>
 
 #include "drive_spv.h"
+#include "highlight_drive_spv.h"
+#include "highlight_lattice_spv.h"
 #include "match_lattice_spv.h"
 #include "sheet_lattice_spv.h"
 
@@ -66,11 +68,30 @@ const GpuModel kLattice{
     },
 };
 
+// Its own drive (the neighbourhood mean and the clock) and lattice kernels; the constants in
+// model_params: [0] = (low, high, gain, radius), [1] = (ramp time, keep bounds, 0, 0).
+const GpuModel kHighlight{
+    .model = Model::highlight,
+    .drive_spirv = ::simffd_spv_highlight_drive,
+    .drive_kernel_name = "highlight_drive",
+    .lattice_spirv = ::simffd_spv_highlight_lattice,
+    .lattice_kernel_name = "highlight_lattice",
+    .uses_spring_kernel = never,
+    .pack = [](const Binding&, const DeformerSettings& s, gpu::GpuParams& p) {
+        const HighlightParams& h = s.highlight;
+        p.drive = glm::vec4(0.0f);
+        p.accumulate = glm::vec4(0.0f);  // no clamp, not instantaneous
+        p.model_layout = glm::ivec4(0);
+        p.model_params[0] = {h.low, h.high, h.gain, float(h.radius)};
+        p.model_params[1] = {h.ramp_time, h.keep_bounds ? 1.0f : 0.0f, 0.0f, 0.0f};
+    },
+};
+
 }  // namespace
 
 const GpuModel& gpu_model(Model model) {
     // The one registry: one line per model, in enum order.
-    static const GpuModel* const registry[] = {&kMatch, &kSheet, &kLattice};
+    static const GpuModel* const registry[] = {&kMatch, &kSheet, &kLattice, &kHighlight};
     const auto index = static_cast<std::size_t>(model);
     if (index >= std::size(registry) || registry[index]->model != model)
         throw Error("VulkanDeformer: unknown model " + std::to_string(static_cast<int>(model)));

@@ -1,0 +1,43 @@
+// Deformation-based visualisation (paper §7.3, issue 14.4; docs/design.md §11): a per-vertex
+// scalar passed in the temperature channel is averaged onto the cells of an axis-aligned 3D
+// lattice; cells where it is high grow, the rest shrink, eased in over time, optionally
+// inside the rest lattice's bounds.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include <simffd/export.hpp>
+#include <simffd/lattice.hpp>
+
+namespace simffd {
+
+// Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
+// not overlap any other access.
+struct HighlightParams {
+    glm::ivec3 cells{8, 8, 8};   // lattice resolution, 1..1024 per axis, at most 2^20 cells
+    float low = 0.0f;            // field values mapped to v̂ = 0 and 1 (clamped outside);
+    float high = 1.0f;           //   the field's range over the mesh, high > low
+    float gain = 1.0f;           // log-scale range: a cell's scale is e^{g·(v̂ − ½)}, |g| <= 8
+    int radius = 1;              // the cell's mean is over (2r+1)³ cells, r in 0..3
+    float ramp_time = 1.0f;      // seconds to ease the growth in, > 0
+    bool keep_bounds = false;    // the lattice's boundary vertices stay on its rest planes
+};
+
+// Throws simffd::Error for a parameter out of range.
+SIMFFD_API void validate_highlight_params(const HighlightParams& params);
+
+// Per cell (g, 1): the target log-scale (simffd_highlight_target over the cell's
+// (2r+1)³ neighbourhood of faces = cells, summed k, j, i ascending) and the clock the
+// state integrates; `face_values` holds one entry per cell.
+SIMFFD_API void highlight_drive(const Lattice& lattice, std::span<const glm::vec4> face_values,
+                                const HighlightParams& params, std::vector<glm::vec2>& drive);
+
+// The deformed lattice from the state (per cell (∫ g dt, ∫ dt)): every lattice line is
+// re-spaced by the scales of its edges (simffd_highlight_coordinate), in the lattice frame.
+SIMFFD_API void highlight_lattice(const Lattice& lattice, std::span<const glm::vec2> state,
+                                  const HighlightParams& params, std::vector<glm::vec3>& deformed);
+
+}  // namespace simffd
