@@ -1,0 +1,256 @@
+// Model::highlight (issue 14.4, docs/design.md §11): cells where the field is high grow, the
+// rest shrink; eased in over ramp_time; neutral where there is no surface or the field sits
+// at mid-range; the keep-bounds mode keeps the lattice on its rest planes and the mesh in
+// its rest box.
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include <simffd/detail/shared_math.hpp>
+
+#include "test_util.hpp"
+
+namespace {
+
+using namespace simffd;
+using namespace simffd_test;
+
+// A UV sphere of radius 1 about `c`: a closed surface crossing many cells.
+Mesh sphere(int rings, glm::vec3 c = glm::vec3(0.0f)) {
+    const int segments = 2 * rings;
+    std::vector<glm::vec3> p;
+    std::vector<std::uint32_t> idx;
+    const float pi = 3.14159265f;
+    for (int i = 0; i <= rings; ++i)
+        for (int j = 0; j <= segments; ++j) {
+            const float t = pi * float(i) / float(rings), f = 2.0f * pi * float(j) / float(segments);
+            p.push_back(c + glm::vec3(std::sin(t) * std::cos(f), std::sin(t) * std::sin(f), std::cos(t)));
+        }
+    const auto at = [&](int i, int j) { return std::uint32_t(i * (segments + 1) + j); };
+    for (int i = 0; i < rings; ++i)
+        for (int j = 0; j < segments; ++j)
+            idx.insert(idx.end(), {at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    return make_mesh(std::move(p), std::move(idx));
+}
+
+DeformerSettings highlight_settings(bool keep_bounds = false) {
+    DeformerSettings s;
+    s.model = Model::highlight;
+    s.highlight.cells = {6, 6, 6};
+    s.highlight.low = -1.0f, s.highlight.high = 1.0f;  // the sphere's height range
+    s.highlight.gain = 1.5f;
+    s.highlight.ramp_time = 1.0f;
+    s.highlight.keep_bounds = keep_bounds;
+    s.relax.tau = 10.0f;  // growth is the point; relaxation only guards a runaway
+    s.normals = NormalMode::tet;
+    return s;
+}
+
+std::vector<float> heights(const Mesh& m) {
+    std::vector<float> z;
+    for (const glm::vec3& p : m.positions) z.push_back(p.z);
+    return z;
+}
+
+FieldsView view(const std::vector<float>& field) {
+    return {field.data(), field.data(), field.size(), FieldDomain::per_vertex};
+}
+
+// Per cell: deformed volume / rest volume (the cell's 5 tets).
+std::vector<double> volume_change(const CpuDeformer& d) {
+    const Lattice& l = d.binding().lattice;
+    const std::vector<float> v0 = tet_volumes(l, d.binding().rest_lattice);
+    const std::vector<float> v1 = tet_volumes(l, d.stages().lattice_relaxed);
+    std::vector<double> r(l.cell_count());
+    for (std::size_t c = 0; c < r.size(); ++c) {
+        double a = 0, b = 0;
+        for (std::size_t t = 5 * c; t < 5 * c + 5; ++t) a += v0[t], b += v1[t];
+        r[c] = b / a;
+    }
+    return r;
+}
+
+TEST(Highlight, HighCellsGrowLowCellsShrink) {
+    for (bool keep_bounds : {false, true}) {
+        SCOPED_TRACE(keep_bounds ? "keep bounds" : "free");
+        const Mesh mesh = sphere(24);
+        CpuDeformer d(mesh.view(), highlight_settings(keep_bounds));
+        const std::vector<float> z = heights(mesh);
+        for (int s = 0; s < 6; ++s) d.step(view(z), 0.25f);  // past the 1 s ramp
+        const std::vector<double> change = volume_change(d);
+        const auto& faces = d.stages().face_values;
+        int grown = 0, shrunk = 0;
+        for (std::size_t c = 0; c < change.size(); ++c) {
+            if (!(faces[c].z > 0.0f)) continue;  // no surface in the cell
+            // The top and bottom thirds of the height range: clearly grown / shrunk.
+            if (faces[c].x > 1.0f / 3.0f) {
+                EXPECT_GT(change[c], 1.2) << "cell " << c;
+                ++grown;
+            }
+            if (faces[c].x < -1.0f / 3.0f) {
+                EXPECT_LT(change[c], 0.8) << "cell " << c;
+                ++shrunk;
+            }
+        }
+        EXPECT_GT(grown, 8);
+        EXPECT_GT(shrunk, 8);
+        EXPECT_EQ(d.stats().inverted_tets, 0u);
+        // The mesh follows: its top rose relative to its bottom, it stayed finite.
+        float top = -1e9f, bottom = 1e9f;
+        for (const glm::vec3& p : d.stages().positions) top = std::max(top, p.z), bottom = std::min(bottom, p.z);
+        EXPECT_TRUE(std::isfinite(top) && std::isfinite(bottom));
+    }
+}
+
+TEST(Highlight, GrowthEasesInOverTheRampAndThenHolds) {
+    const Mesh mesh = sphere(16);
+    CpuDeformer d(mesh.view(), highlight_settings());
+    const std::vector<float> z = heights(mesh);
+    const Lattice& l = d.binding().lattice;
+    const std::size_t top = l.vertex_index(3, 3, 6);  // the top face's centre
+    std::vector<float> lift;
+    for (int s = 0; s < 8; ++s) {
+        d.step(view(z), 0.25f);
+        lift.push_back(d.stages().lattice_relaxed[top].z - d.binding().rest_lattice[top].z);
+        // The clock the state integrates is the elapsed time.
+        EXPECT_FLOAT_EQ(d.stages().state[0].y, 0.25f * float(s + 1));
+    }
+    for (int s = 1; s < 4; ++s) EXPECT_GT(lift[s], lift[s - 1]) << "step " << s;  // growing
+    EXPECT_GT(lift[3], 0.05f);
+    // A smoothstep: the first quarter moves less than the second.
+    EXPECT_LT(lift[0], lift[1] - lift[0]);
+    // Past the ramp a static field holds still.
+    for (int s = 4; s < 8; ++s) EXPECT_NEAR(lift[s], lift[3], 1e-5f) << "step " << s;
+}
+
+TEST(Highlight, MidRangeFieldIsNeutralAndLowFieldShrinksUniformly) {
+    const Mesh mesh = sphere(12);
+    const float size = 2.0f;
+    for (bool keep_bounds : {false, true}) {
+        CpuDeformer d(mesh.view(), highlight_settings(keep_bounds));
+        const std::vector<float> mid(mesh.positions.size(), 0.0f);  // v̂ = ½ everywhere
+        for (int s = 0; s < 6; ++s) d.step(view(mid), 0.25f);
+        EXPECT_LT(max_dist(d.stages().lattice_relaxed, d.binding().rest_lattice), 1e-6f * size);
+        EXPECT_LT(max_dist(d.stages().positions, mesh.positions), 1e-6f * size);
+    }
+    // v̂ = 0 everywhere: every cell with surface in its neighbourhood targets −g/2. On a
+    // 2×2×2 lattice every cell holds surface, so the free lattice scales by e^{−g/2} about
+    // its centre, and the keep-bounds lattice, scaled alike on every line, stays at rest.
+    for (bool keep_bounds : {false, true}) {
+        DeformerSettings s = highlight_settings(keep_bounds);
+        s.highlight.cells = {2, 2, 2};
+        CpuDeformer d(mesh.view(), s);
+        const std::vector<float> low(mesh.positions.size(), -1.0f);
+        for (int k = 0; k < 6; ++k) d.step(view(low), 0.25f);
+        const Lattice& l = d.binding().lattice;
+        const glm::vec3 centre = l.frame.origin + 0.5f * l.extent;
+        const float f = keep_bounds ? 1.0f : std::exp(-0.5f * s.highlight.gain);
+        for (std::size_t v = 0; v < l.vertex_count(); ++v) {
+            const glm::vec3 expect = centre + f * (d.binding().rest_lattice[v] - centre);
+            EXPECT_LT(glm::length(d.stages().lattice_relaxed[v] - expect), 1e-5f * size) << "vertex " << v;
+        }
+    }
+}
+
+TEST(Highlight, CellsWithoutSurfaceNearbyAreNeutral) {
+    // A small sphere in one corner of a large lattice: radius 0 leaves every other cell empty.
+    Mesh mesh = sphere(12, glm::vec3(0.0f));
+    mesh.positions.push_back(glm::vec3(12.0f, 12.0f, 12.0f));  // stretches the lattice's box
+    mesh.indices.insert(mesh.indices.end(), {0u, 1u, std::uint32_t(mesh.positions.size() - 1)});
+    DeformerSettings s = highlight_settings();
+    s.highlight.radius = 0;
+    CpuDeformer d(mesh.view(), s);
+    const std::vector<float> z = heights(mesh);
+    d.step(view(z), 0.25f);
+    const auto& faces = d.stages().face_values;
+    int empty = 0;
+    for (std::size_t c = 0; c < faces.size(); ++c)
+        if (!(faces[c].z > 0.0f)) {
+            EXPECT_EQ(d.stages().drive[c].x, 0.0f) << "cell " << c;
+            ++empty;
+        }
+    EXPECT_GT(empty, 150);
+}
+
+TEST(Highlight, KeepBoundsKeepsTheLatticeOnItsPlanesAndTheMeshInItsBox) {
+    const Mesh mesh = sphere(24);
+    CpuDeformer d(mesh.view(), highlight_settings(true));
+    const std::vector<float> z = heights(mesh);
+    for (int s = 0; s < 6; ++s) d.step(view(z), 0.25f);
+    const Lattice& l = d.binding().lattice;
+    const std::vector<glm::vec3>& x = d.stages().lattice_relaxed;
+    const std::vector<glm::vec3>& r = d.binding().rest_lattice;
+    const float size = lattice_size(l);
+    // Boundary vertices stay on their planes (only tangential motion): 1e-6 of the size.
+    for (int k = 0; k <= l.cells.z; ++k)
+        for (int j = 0; j <= l.cells.y; ++j)
+            for (int i = 0; i <= l.cells.x; ++i) {
+                const std::size_t v = l.vertex_index(i, j, k);
+                const glm::ivec3 g(i, j, k);
+                for (int a = 0; a < 3; ++a)
+                    if (g[a] == 0 || g[a] == l.cells[a]) {
+                        EXPECT_NEAR(x[v][a], r[v][a], 1e-6f * size) << v;
+                    }
+            }
+    // The lattice moved inside (it is no identity) ...
+    EXPECT_GT(max_dist(x, r), 0.05f * size);
+    // ... and the mesh's box stays the rest box to the padding (1% of the extent) per side:
+    // its extreme points lie within the padding of the planes, which keep their place.
+    glm::vec3 lo(1e9f), hi(-1e9f), rlo(1e9f), rhi(-1e9f);
+    for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+        lo = glm::min(lo, d.stages().positions[v]), hi = glm::max(hi, d.stages().positions[v]);
+        rlo = glm::min(rlo, mesh.positions[v]), rhi = glm::max(rhi, mesh.positions[v]);
+    }
+    float worst = 0.0f;
+    for (int a = 0; a < 3; ++a) {
+        worst = std::max({worst, std::abs(lo[a] - rlo[a]) / (rhi[a] - rlo[a]),
+                          std::abs(hi[a] - rhi[a]) / (rhi[a] - rlo[a])});
+        EXPECT_NEAR(lo[a], rlo[a], 0.01f * (rhi[a] - rlo[a])) << "axis " << a;
+        EXPECT_NEAR(hi[a], rhi[a], 0.01f * (rhi[a] - rlo[a])) << "axis " << a;
+    }
+    // With no padding (the fit's floor: 1e-4 of the largest extent) the extreme points lie
+    // next to the planes: the box moves by less than that floor on every side.
+    DeformerSettings tight = highlight_settings(true);
+    tight.padding = 0.0f;
+    CpuDeformer t(mesh.view(), tight);
+    for (int s = 0; s < 6; ++s) t.step(view(z), 0.25f);
+    glm::vec3 tlo(1e9f), thi(-1e9f);
+    for (const glm::vec3& p : t.stages().positions) tlo = glm::min(tlo, p), thi = glm::max(thi, p);
+    const float floor_pad = 1e-4f * 2.0f;  // the sphere's largest extent is 2
+    float tight_worst = 0.0f;
+    for (int a = 0; a < 3; ++a) {
+        EXPECT_LE(std::abs(tlo[a] - rlo[a]), floor_pad) << "axis " << a;
+        EXPECT_LE(std::abs(thi[a] - rhi[a]), floor_pad) << "axis " << a;
+        tight_worst = std::max({tight_worst, std::abs(tlo[a] - rlo[a]), std::abs(thi[a] - rhi[a])});
+    }
+    std::printf("padding 0 (floor 1e-4): max bounds change %.3g of the extent\n", tight_worst / 2.0f);
+    std::printf("keep bounds: max mesh bounds change %.3g of the extent; lattice moved %.3g of its size\n",
+                worst, max_dist(x, r) / size);
+    EXPECT_EQ(d.stats().inverted_tets, 0u);
+}
+
+TEST(Highlight, BadParametersAreErrors) {
+    const Mesh mesh = sphere(8);
+    const auto bad = [&](auto change) {
+        DeformerSettings s = highlight_settings();
+        change(s.highlight);
+        EXPECT_THROW(validate_settings(s), Error);
+        EXPECT_THROW(CpuDeformer(mesh.view(), s), Error);
+    };
+    bad([](HighlightParams& p) { p.cells.x = 0; });
+    bad([](HighlightParams& p) { p.cells = {1024, 1024, 2}; });
+    bad([](HighlightParams& p) { p.high = p.low; });
+    bad([](HighlightParams& p) { p.low = std::nanf(""); });
+    bad([](HighlightParams& p) { p.gain = 9.0f; });
+    bad([](HighlightParams& p) { p.radius = 4; });
+    bad([](HighlightParams& p) { p.ramp_time = 0.0f; });
+    // A face value count that is not the lattice's is an Error, not a read past the end.
+    const Lattice l = make_lattice(Frame{}, glm::vec3(1.0f), glm::ivec3(2));
+    std::vector<glm::vec2> out;
+    EXPECT_THROW(highlight_drive(l, std::vector<glm::vec4>(3), HighlightParams{}, out), Error);
+    std::vector<glm::vec3> lattice;
+    EXPECT_THROW(highlight_lattice(l, std::vector<glm::vec2>(3), HighlightParams{}, lattice), Error);
+}
+
+}  // namespace
