@@ -5,6 +5,7 @@ add_executable(simffd_gpu_tests
     test_context.cpp
     test_dispatch.cpp
     test_external_device.cpp
+    test_highlight.cpp
     test_lattice_model.cpp
     test_lattice_planes.cpp
     test_maps.cpp
