@@ -1,10 +1,13 @@
 #include "highlight_field.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <sstream>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -47,12 +50,24 @@ Mesh make_highlight_mesh(std::size_t target_vertices) {
 
 namespace {
 
-std::vector<float> curvature(const Mesh& m) {
+}  // namespace
+
+std::vector<float> curvature_magnitude(const Mesh& m) {
+    // Vertices split at a seam (normals, UVs: most files have them) are one point of the
+    // surface: weld them by exact position, or each side of a seam would see a boundary.
     const std::size_t n = m.positions.size();
+    std::vector<std::uint32_t> weld(n);
+    {
+        std::map<std::array<float, 3>, std::uint32_t> first;
+        for (std::size_t v = 0; v < n; ++v) {
+            const glm::vec3 p = m.positions[v];
+            weld[v] = first.try_emplace({p.x, p.y, p.z}, std::uint32_t(v)).first->second;
+        }
+    }
     std::vector<glm::dvec3> laplace(n, glm::dvec3(0.0));
     std::vector<double> area(n, 0.0);
     for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
-        const std::uint32_t v[3] = {m.indices[t], m.indices[t + 1], m.indices[t + 2]};
+        const std::uint32_t v[3] = {weld[m.indices[t]], weld[m.indices[t + 1]], weld[m.indices[t + 2]]};
         const glm::dvec3 p[3] = {m.positions[v[0]], m.positions[v[1]], m.positions[v[2]]};
         const double a = 0.5 * glm::length(glm::cross(p[1] - p[0], p[2] - p[0]));
         if (!(a > 0.0)) continue;  // degenerate: no angle to take a cotangent of
@@ -67,10 +82,14 @@ std::vector<float> curvature(const Mesh& m) {
         }
     }
     std::vector<float> h(n, 0.0f);
-    for (std::size_t v = 0; v < n; ++v)  // Δp = 2H·n: |H| = |Σ cot·(p_j − p_i)| / (4 A_i)
-        if (area[v] > 0.0) h[v] = float(glm::length(laplace[v]) / (4.0 * area[v]));
+    for (std::size_t v = 0; v < n; ++v) {  // Δp = 2H·n: |H| = |Σ cot·(p_j − p_i)| / (4 A_i)
+        const std::uint32_t w = weld[v];
+        if (area[w] > 0.0) h[v] = float(glm::length(laplace[w]) / (4.0 * area[w]));
+    }
     return h;
 }
+
+namespace {
 
 std::vector<float> read_field_file(const std::string& path, std::size_t count) {
     std::ifstream in(path);
@@ -106,7 +125,15 @@ HighlightField load_highlight_field(const std::string& spec, const Mesh& mesh) {
     if (spec == "height") {
         for (const glm::vec3& p : mesh.positions) f.values.push_back(p.z);
     } else if (spec == "curvature") {
-        f.values = curvature(mesh);
+        // The cotangent estimate is heavy-tailed on real meshes (slivers, creases): shown by
+        // its percentile rank, so that half the surface reads as high and half as low.
+        const std::vector<float> h = curvature_magnitude(mesh);
+        std::vector<std::uint32_t> order(h.size());
+        for (std::uint32_t v = 0; v < order.size(); ++v) order[v] = v;
+        std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return h[a] < h[b]; });
+        f.values.resize(h.size());
+        for (std::size_t r = 0; r < order.size(); ++r)
+            f.values[order[r]] = order.size() > 1 ? float(r) / float(order.size() - 1) : 0.5f;
     } else {
         f.values = read_field_file(spec, mesh.positions.size());
     }
@@ -140,16 +167,21 @@ nlohmann::json highlight_report(const HighlightField& field, const Lattice& latt
                      {"low", field.low}, {"high", field.high}, {"volume_ratio_high_low", nullptr}};
     if (face_values.size() != lattice.cell_count() || relaxed.size() != rest.size()) return j;
     const std::vector<float> v0 = tet_volumes(lattice, rest), v1 = tet_volumes(lattice, relaxed);
-    const float middle = 0.5f * (field.low + field.high);
-    double sum[2] = {0, 0}, count[2] = {0, 0};
+    std::vector<std::pair<float, double>> cells;  // (field mean, volume change), surface only
     for (std::size_t c = 0; c < lattice.cell_count(); ++c) {
-        if (!(face_values[c].z > 0.0f)) continue;  // no surface in the cell
+        if (!(face_values[c].z > 0.0f)) continue;
         double r0 = 0, r1 = 0;
         for (std::size_t t = 5 * c; t < 5 * c + 5; ++t) r0 += v0[t], r1 += v1[t];
-        const int high = face_values[c].x >= middle ? 1 : 0;
-        sum[high] += r1 / r0, count[high] += 1;
+        cells.emplace_back(face_values[c].x, r1 / r0);
     }
-    if (count[0] > 0 && count[1] > 0) {
+    std::sort(cells.begin(), cells.end());
+    const std::size_t quarter = cells.size() / 4;
+    double sum[2] = {0, 0}, count[2] = {0, 0};
+    for (std::size_t i = 0; i < quarter; ++i) {
+        sum[0] += cells[i].second, count[0] += 1;
+        sum[1] += cells[cells.size() - 1 - i].second, count[1] += 1;
+    }
+    if (quarter > 0) {
         j["volume_ratio_high_low"] = (sum[1] / count[1]) / (sum[0] / count[0]);
         j["volume_change_high"] = sum[1] / count[1];
         j["volume_change_low"] = sum[0] / count[0];

@@ -32,20 +32,24 @@ struct HighlightField {
     float low = 0, high = 1;    // the mapped range
 };
 
-// spec: "height" (the z coordinate, the up axis of every scene), "curvature" (the mean
-// curvature magnitude |H| from the cotangent Laplacian over barycentric areas), or the path
+// spec: "height" (the z coordinate, the up axis of every scene), "curvature" (the
+// percentile rank, 0..1, of the mean curvature magnitude |H| from the cotangent Laplacian
+// over barycentric areas, vertices welded by position; curvature_magnitude() is |H|), or the path
 // of a text file of one finite float per vertex of the mesh as simffd loads it, separated by
 // white space ('#' starts a comment to the end of its line). Throws simffd::Error naming
 // the problem (file missing, a bad or non-finite value and its index, the wrong count).
 HighlightField load_highlight_field(const std::string& spec, const Mesh& mesh);
 
+// |H| per vertex (1/R on a sphere of radius R), as "curvature" ranks it.
+std::vector<float> curvature_magnitude(const Mesh& mesh);
+
 // The ramp (viridis-like: dark blue → teal → yellow) at t in [0, 1], packed RGBA8.
 std::uint32_t highlight_color(float t);
 
 // summary.json's "highlight": the field and its ranges, and the volume ratio high/low:
-// the mean volume change (deformed / rest, over the cell's 5 tets) of the cells whose
-// field mean (face_values[c].x, cells holding surface only) is at or above the middle of
-// [low, high], over that of the cells below it (null when one group is empty).
+// the mean volume change (deformed / rest, over the cell's 5 tets) of the quarter of the
+// cells holding surface with the highest field mean (face_values[c].x), over that of the
+// quarter with the lowest (null with fewer than 4 such cells).
 nlohmann::json highlight_report(const HighlightField& field, const Lattice& lattice,
                                 std::span<const glm::vec3> rest_lattice,
                                 std::span<const glm::vec3> relaxed,

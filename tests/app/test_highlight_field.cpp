@@ -2,6 +2,7 @@
 // say (height is z, the curvature of a sphere of radius R is 1/R), a field file parses
 // and its bad input is a clear Error (wrong count, NaN, not a number, missing), and the
 // CLI takes --field only for the highlight model.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -59,13 +60,20 @@ TEST(HighlightField, CurvatureOfASphereIsOneOverItsRadius) {
     for (int i = 0; i < rings; ++i)
         for (int j = 0; j < segments; ++j)
             m.indices.insert(m.indices.end(), {at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j), at(i + 1, j + 1), at(i, j + 1)});
-    const HighlightField f = load_highlight_field("curvature", m);
+    const std::vector<float> h = curvature_magnitude(m);
     // Away from the poles (where the rings' vertices coincide): |H| = 1/R within 3%.
     for (int i = 5; i <= rings - 5; ++i)
-        for (int j = 0; j < segments; ++j) EXPECT_NEAR(f.values[at(i, j)], 1.0f / r, 0.03f / r) << i << " " << j;
-    // On the ridged built-in the curvature varies (ridges vs the valleys between).
-    const HighlightField ridged = load_highlight_field("curvature", make_highlight_mesh(4000));
-    EXPECT_GT(ridged.high - ridged.low, 0.3f * 0.5f);
+        for (int j = 0; j < segments; ++j) EXPECT_NEAR(h[at(i, j)], 1.0f / r, 0.03f / r) << i << " " << j;
+    // The field is its percentile rank: 0 at the flattest vertex, 1 at the most curved.
+    const Mesh ridged = make_highlight_mesh(4000);
+    const std::vector<float> hr = curvature_magnitude(ridged);
+    const HighlightField f = load_highlight_field("curvature", ridged);
+    const auto flattest = std::min_element(hr.begin(), hr.end()) - hr.begin();
+    const auto sharpest = std::max_element(hr.begin(), hr.end()) - hr.begin();
+    EXPECT_EQ(f.values[std::size_t(flattest)], 0.0f);
+    EXPECT_EQ(f.values[std::size_t(sharpest)], 1.0f);
+    for (std::size_t v = 0; v < hr.size(); ++v)  // ranks keep the order
+        if (hr[v] < hr[std::size_t(sharpest)] * 0.5f) EXPECT_LT(f.values[v], 1.0f);
 }
 
 TEST(HighlightField, FileParsesAndBadInputIsAClearError) {
