@@ -56,6 +56,8 @@ Scene builtin_scene(const std::string& name) {
         // relaxation only guards against a runaway (growth is the point: τ = e^{g/2}·1.5 − 1).
         s.model = Model::highlight;
         s.mesh.target_vertices = 6000;
+        // The library's 8³ cells and 3³ mean: finer lattices shear neighbouring lines apart
+        // and turn tets inside out on sparse meshes (docs/design.md §11 has the measurements).
         s.deformer.highlight.gain = 1.2f;
         s.deformer.highlight.ramp_time = 8.0f;
         s.deformer.relax.tau = 1.8f;
