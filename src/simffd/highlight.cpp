@@ -111,8 +111,10 @@ const ModelDefinition& highlight_model_definition() {
         .name = "highlight",
         .simulated = true,
         .cells = [](const DeformerSettings& s) { return s.highlight.cells; },
+        // World axes. Keeping the bounds fits tight (padding 0: the fit's 1e-4 floor), so
+        // that the mesh's extreme points lie on the planes the lattice keeps.
         .fit = [](const MeshView& mesh, const DeformerSettings& s) {
-            return fit_lattice(mesh, Frame{}, s.highlight.cells, s.padding);  // world axes
+            return fit_lattice(mesh, Frame{}, s.highlight.cells, s.highlight.keep_bounds ? 0.0f : s.padding);
         },
         .face_count = [](const Lattice& l) { return l.cell_count(); },
         // Faces are the cells: a triangle belongs to the cell holding its centroid.

@@ -23,7 +23,8 @@ struct HighlightParams {
     float gain = 1.0f;           // log-scale range: a cell's scale is e^{g·(v̂ − ½)}, |g| <= 8
     int radius = 1;              // the cell's mean is over (2r+1)³ cells, r in 0..3
     float ramp_time = 1.0f;      // seconds to ease the growth in, > 0
-    bool keep_bounds = false;    // the lattice's boundary vertices stay on its rest planes
+    bool keep_bounds = false;    // the lattice's boundary vertices stay on its rest planes,
+                                 //   fitted with no padding (DeformerSettings::padding unused)
 };
 
 // Throws simffd::Error for a parameter out of range.

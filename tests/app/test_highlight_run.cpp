@@ -73,12 +73,13 @@ TEST(AppHighlight, KeepBoundsKeepsTheBoxAndUserMeshesTakeCurvature) {
     ASSERT_EQ(test::cli(args), 0);
     const json s = json::parse(test::read_text(dir / "bounds" / "summary.json"));
     EXPECT_TRUE(s["verify"]["passed"].get<bool>());
-    // The lattice is fitted with padding 0.01 of the largest extent: the mesh's box keeps
-    // its place to within that padding on every side (the lattice's own planes exactly).
+    // The lattice is fitted with no padding (the fit's floor, 1e-4 of the largest extent):
+    // the mesh's box keeps its place to within that on every side (frame 0 has taken one
+    // step of the ramp already; its box is the rest box to far less).
     const auto rest = test::read_obj_positions(dir / "bounds" / "meshes" / "frame_0000.obj");
     const auto last = test::read_obj_positions(dir / "bounds" / "meshes" / "frame_0011.obj");
     const Box a = box_of(rest), b = box_of(last);
-    const float pad = 0.01f * 4.5f;  // the ridged sphere's largest extent is about 4.5
+    const float pad = 2e-4f * 4.5f;  // the ridged sphere's largest extent is about 4.5
     for (int i = 0; i < 3; ++i) {
         EXPECT_NEAR(b.lo[i], a.lo[i], pad) << "axis " << i;
         EXPECT_NEAR(b.hi[i], a.hi[i], pad) << "axis " << i;

@@ -195,38 +195,23 @@ TEST(Highlight, KeepBoundsKeepsTheLatticeOnItsPlanesAndTheMeshInItsBox) {
             }
     // The lattice moved inside (it is no identity) ...
     EXPECT_GT(max_dist(x, r), 0.05f * size);
-    // ... and the mesh's box stays the rest box to the padding (1% of the extent) per side:
-    // its extreme points lie within the padding of the planes, which keep their place.
+    // ... and the mesh's box stays the rest box: the lattice is fitted with no padding (the
+    // fit's floor, 1e-4 of the largest extent), so the extreme points lie next to the
+    // planes; the box moves by less than that floor on every side.
     glm::vec3 lo(1e9f), hi(-1e9f), rlo(1e9f), rhi(-1e9f);
     for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
         lo = glm::min(lo, d.stages().positions[v]), hi = glm::max(hi, d.stages().positions[v]);
         rlo = glm::min(rlo, mesh.positions[v]), rhi = glm::max(rhi, mesh.positions[v]);
     }
+    const float floor_pad = 1e-4f * 2.0f;  // the sphere's largest extent is 2
     float worst = 0.0f;
     for (int a = 0; a < 3; ++a) {
-        worst = std::max({worst, std::abs(lo[a] - rlo[a]) / (rhi[a] - rlo[a]),
-                          std::abs(hi[a] - rhi[a]) / (rhi[a] - rlo[a])});
-        EXPECT_NEAR(lo[a], rlo[a], 0.01f * (rhi[a] - rlo[a])) << "axis " << a;
-        EXPECT_NEAR(hi[a], rhi[a], 0.01f * (rhi[a] - rlo[a])) << "axis " << a;
+        EXPECT_LE(std::abs(lo[a] - rlo[a]), floor_pad) << "axis " << a;
+        EXPECT_LE(std::abs(hi[a] - rhi[a]), floor_pad) << "axis " << a;
+        worst = std::max({worst, std::abs(lo[a] - rlo[a]), std::abs(hi[a] - rhi[a])});
     }
-    // With no padding (the fit's floor: 1e-4 of the largest extent) the extreme points lie
-    // next to the planes: the box moves by less than that floor on every side.
-    DeformerSettings tight = highlight_settings(true);
-    tight.padding = 0.0f;
-    CpuDeformer t(mesh.view(), tight);
-    for (int s = 0; s < 6; ++s) t.step(view(z), 0.25f);
-    glm::vec3 tlo(1e9f), thi(-1e9f);
-    for (const glm::vec3& p : t.stages().positions) tlo = glm::min(tlo, p), thi = glm::max(thi, p);
-    const float floor_pad = 1e-4f * 2.0f;  // the sphere's largest extent is 2
-    float tight_worst = 0.0f;
-    for (int a = 0; a < 3; ++a) {
-        EXPECT_LE(std::abs(tlo[a] - rlo[a]), floor_pad) << "axis " << a;
-        EXPECT_LE(std::abs(thi[a] - rhi[a]), floor_pad) << "axis " << a;
-        tight_worst = std::max({tight_worst, std::abs(tlo[a] - rlo[a]), std::abs(thi[a] - rhi[a])});
-    }
-    std::printf("padding 0 (floor 1e-4): max bounds change %.3g of the extent\n", tight_worst / 2.0f);
     std::printf("keep bounds: max mesh bounds change %.3g of the extent; lattice moved %.3g of its size\n",
-                worst, max_dist(x, r) / size);
+                worst / 2.0f, max_dist(x, r) / size);
     EXPECT_EQ(d.stats().inverted_tets, 0u);
 }
 
