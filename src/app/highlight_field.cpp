@@ -52,7 +52,8 @@ namespace {
 
 }  // namespace
 
-std::vector<float> curvature_magnitude(const Mesh& m) {
+std::vector<float> curvature_magnitude(const Mesh& m, std::vector<double>* vertex_areas,
+                                       std::vector<std::uint32_t>* welded_to) {
     // Vertices split at a seam (normals, UVs: most files have them) are one point of the
     // surface: weld them by exact position, or each side of a seam would see a boundary.
     const std::size_t n = m.positions.size();
@@ -86,6 +87,12 @@ std::vector<float> curvature_magnitude(const Mesh& m) {
         const std::uint32_t w = weld[v];
         if (area[w] > 0.0) h[v] = float(glm::length(laplace[w]) / (4.0 * area[w]));
     }
+    if (vertex_areas) {  // each welded point's area once, on its first vertex
+        vertex_areas->assign(n, 0.0);
+        for (std::size_t v = 0; v < n; ++v)
+            if (weld[v] == v) (*vertex_areas)[v] = area[v];
+    }
+    if (welded_to) *welded_to = std::move(weld);
     return h;
 }
 
@@ -126,14 +133,23 @@ HighlightField load_highlight_field(const std::string& spec, const Mesh& mesh) {
         for (const glm::vec3& p : mesh.positions) f.values.push_back(p.z);
     } else if (spec == "curvature") {
         // The cotangent estimate is heavy-tailed on real meshes (slivers, creases): shown by
-        // its percentile rank, so that half the surface reads as high and half as low.
-        const std::vector<float> h = curvature_magnitude(mesh);
+        // its rank by area, the fraction of the surface that is flatter, so that the
+        // averaging (by area) sees half the surface as high and half as low.
+        std::vector<double> area;
+        std::vector<std::uint32_t> weld;
+        const std::vector<float> h = curvature_magnitude(mesh, &area, &weld);
         std::vector<std::uint32_t> order(h.size());
         for (std::uint32_t v = 0; v < order.size(); ++v) order[v] = v;
         std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return h[a] < h[b]; });
+        double total = 0, below = 0;
+        for (double a : area) total += a;
         f.values.resize(h.size());
-        for (std::size_t r = 0; r < order.size(); ++r)
-            f.values[order[r]] = order.size() > 1 ? float(r) / float(order.size() - 1) : 0.5f;
+        for (std::uint32_t v : order) {
+            f.values[v] = total > 0 ? float((below + 0.5 * area[v]) / total) : 0.5f;
+            below += area[v];
+        }
+        // Welded copies (area 0 here) take their point's value.
+        for (std::size_t v = 0; v < h.size(); ++v) f.values[v] = f.values[weld[v]];
     } else {
         f.values = read_field_file(spec, mesh.positions.size());
     }

@@ -32,16 +32,19 @@ struct HighlightField {
     float low = 0, high = 1;    // the mapped range
 };
 
-// spec: "height" (the z coordinate, the up axis of every scene), "curvature" (the
-// percentile rank, 0..1, of the mean curvature magnitude |H| from the cotangent Laplacian
-// over barycentric areas, vertices welded by position; curvature_magnitude() is |H|), or the path
+// spec: "height" (the z coordinate, the up axis of every scene), "curvature" (the rank by
+// area, 0..1, of the mean curvature magnitude |H|: the fraction of the surface flatter than
+// the vertex; curvature_magnitude() is |H|), or the path
 // of a text file of one finite float per vertex of the mesh as simffd loads it, separated by
 // white space ('#' starts a comment to the end of its line). Throws simffd::Error naming
 // the problem (file missing, a bad or non-finite value and its index, the wrong count).
 HighlightField load_highlight_field(const std::string& spec, const Mesh& mesh);
 
-// |H| per vertex (1/R on a sphere of radius R), as "curvature" ranks it.
-std::vector<float> curvature_magnitude(const Mesh& mesh);
+// |H| per vertex (1/R on a sphere of radius R) from the cotangent Laplacian over barycentric
+// areas, vertices welded by exact position (seams are no boundaries). Optionally each welded
+// point's area (on its first vertex, 0 on the copies) and the vertex each one is welded to.
+std::vector<float> curvature_magnitude(const Mesh& mesh, std::vector<double>* vertex_areas = nullptr,
+                                       std::vector<std::uint32_t>* welded_to = nullptr);
 
 // The ramp (viridis-like: dark blue → teal → yellow) at t in [0, 1], packed RGBA8.
 std::uint32_t highlight_color(float t);

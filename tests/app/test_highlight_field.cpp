@@ -64,16 +64,23 @@ TEST(HighlightField, CurvatureOfASphereIsOneOverItsRadius) {
     // Away from the poles (where the rings' vertices coincide): |H| = 1/R within 3%.
     for (int i = 5; i <= rings - 5; ++i)
         for (int j = 0; j < segments; ++j) EXPECT_NEAR(h[at(i, j)], 1.0f / r, 0.03f / r) << i << " " << j;
-    // The field is its percentile rank: 0 at the flattest vertex, 1 at the most curved.
+    // The field is its rank by area: near 0 at the flattest vertex, near 1 at the most
+    // curved, and half the surface's area below ½.
     const Mesh ridged = make_highlight_mesh(4000);
     const std::vector<float> hr = curvature_magnitude(ridged);
     const HighlightField f = load_highlight_field("curvature", ridged);
     const auto flattest = std::min_element(hr.begin(), hr.end()) - hr.begin();
     const auto sharpest = std::max_element(hr.begin(), hr.end()) - hr.begin();
-    EXPECT_EQ(f.values[std::size_t(flattest)], 0.0f);
-    EXPECT_EQ(f.values[std::size_t(sharpest)], 1.0f);
+    EXPECT_LT(f.values[std::size_t(flattest)], 0.01f);
+    EXPECT_GT(f.values[std::size_t(sharpest)], 0.99f);
     for (std::size_t v = 0; v < hr.size(); ++v)  // ranks keep the order
-        if (hr[v] < hr[std::size_t(sharpest)] * 0.5f) EXPECT_LT(f.values[v], 1.0f);
+        for (std::size_t u : {std::size_t(flattest), std::size_t(sharpest)})
+            if (hr[v] < hr[u]) EXPECT_LE(f.values[v], f.values[u]);
+    std::vector<double> area;
+    curvature_magnitude(ridged, &area);
+    double low = 0, total = 0;
+    for (std::size_t v = 0; v < area.size(); ++v) total += area[v], low += f.values[v] < 0.5f ? area[v] : 0.0;
+    EXPECT_NEAR(low / total, 0.5, 0.02);
 }
 
 TEST(HighlightField, FileParsesAndBadInputIsAClearError) {
