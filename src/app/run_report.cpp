@@ -116,6 +116,10 @@ void print_report(const Scene& scene, const RunResult& result, const RunTotals& 
                      w.face_values, w.drive, w.state, w.lattice_deformed, w.lattice_relaxed, w.positions, w.normals,
                      t.verify_ok ? "ok" : "FAILED", run.verify_tolerance);
     }
+    if (t.highlight.contains("volume_ratio_high_low") && t.highlight["volume_ratio_high_low"].is_number())
+        std::fprintf(stderr, "  highlight: field %s, volume ratio high/low %.2f\n",
+                     t.highlight["field"].get<std::string>().c_str(),
+                     t.highlight["volume_ratio_high_low"].get<double>());
     std::fprintf(stderr, "  output: %s\n", out.c_str());
 }
 
