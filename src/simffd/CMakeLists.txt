@@ -8,6 +8,7 @@ add_library(simffd_core
     lattice.cpp
     lattice_model.cpp
     match.cpp
+    metal.cpp
     models.cpp
     mesh.cpp
     normals.cpp

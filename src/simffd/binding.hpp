@@ -16,9 +16,10 @@
 namespace simffd {
 
 // match and sheet are driven by the fields (docs/design.md §4, §5); lattice is the plain FFD of
-// every DCC tool: the caller sets the deformed lattice (Deformer::set_lattice), no fields.
+// every DCC tool: the caller sets the deformed lattice (Deformer::set_lattice), no fields;
+// metal is heated metal sagging under gravity (§11, the match's lattice and faces).
 // Each model is defined once (simffd/models.hpp).
-enum class Model { match, sheet, lattice };
+enum class Model { match, sheet, lattice, metal };
 
 // Proxy-face numbering. Match: face = 4·k + side, side 0:+x 1:−x 2:+y 3:−y.
 // Sheet: face = 2·(i + n_x·j) + side, side 0: top (+z) 1: bottom (−z).

@@ -17,6 +17,7 @@ void validate_settings(const DeformerSettings& s) {
     validate_match_params(s.match);
     validate_sheet_params(s.sheet);
     validate_relax_params(s.relax);
+    validate_metal_params(s.metal);
     for (int a = 0; a < 3; ++a)
         if (s.lattice_cells[a] < 1 || s.lattice_cells[a] > kMaxCellsPerAxis)
             throw Error("lattice_cells must be within 1.." + std::to_string(kMaxCellsPerAxis) +

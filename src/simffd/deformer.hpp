@@ -14,6 +14,7 @@
 #include <simffd/fields.hpp>
 #include <simffd/lattice.hpp>
 #include <simffd/match.hpp>
+#include <simffd/metal.hpp>
 #include <simffd/mesh.hpp>
 #include <simffd/normals.hpp>
 #include <simffd/relax.hpp>
@@ -40,6 +41,7 @@ struct DeformerSettings {
     glm::mat4 object_to_world{1.0f}; // applied on top of the deformation (docs/design.md §1)
     NormalMode normals = NormalMode::smooth;  // how output normals are made (normals.hpp)
     int threads = 0;                 // CPU threads, 0 = hardware concurrency
+    MetalParams metal;               // Model::metal (docs/design.md §11)
 };
 
 // Throws simffd::Error for any parameter out of its documented range.
@@ -73,7 +75,9 @@ SIMFFD_API Binding make_binding(const MeshView& mesh, const DeformerSettings& se
 struct StageData {
     std::vector<glm::vec4> face_values;     // per proxy face: (T, dP/dt, area, 0)
     std::vector<glm::vec2> drive;           // per cell: match (D_x pair, D_y pair); sheet (D, 0);
-                                            // lattice: 0 (no drive, no state, no faces)
+                                            // lattice: 0 (no drive, no state, no faces);
+                                            // metal: plastic bend rate (dθx/dt, dθy/dt), the
+                                            // match's layout (its risk: metal_risk)
     std::vector<glm::vec2> state;           // per cell: accumulated bend θ / fold A, same layout
     std::vector<glm::vec3> lattice_deformed;  // before relaxation
     std::vector<glm::vec3> lattice_relaxed;   // after relaxation

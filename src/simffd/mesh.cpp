@@ -183,4 +183,16 @@ Mesh make_sheet(std::size_t target_vertices) {
     return mesh;
 }
 
+Mesh make_bar(std::size_t target_vertices) {
+    check_procedural_size(target_vertices, "make_bar");
+    const float length = 10.0f, width = 1.0f;  // cm
+    int m = 1;
+    while (box_surface_vertices(10 * (m + 1), m + 1, m + 1) <= std::max<std::size_t>(target_vertices, 1))
+        ++m;
+    Mesh mesh = subdivided_box(10 * m, m, m);
+    for (auto& p : mesh.positions) p = glm::vec3(p.x * length, (p.y - 0.5f) * width, (p.z - 0.5f) * width);
+    compute_vertex_normals(mesh);
+    return mesh;
+}
+
 }  // namespace simffd

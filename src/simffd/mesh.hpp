@@ -76,4 +76,10 @@ SIMFFD_API Mesh make_matchstick(std::size_t target_vertices);
 // kMaxProceduralVertices.
 SIMFFD_API Mesh make_sheet(std::size_t target_vertices);
 
+// A metal bar along +x (held end at x = 0, world up +z): a 10 × 1 × 1 box (cm), a closed
+// solid with about `target_vertices` vertices (at least ~50), ten times as many quads along
+// its length as across, so it bends smoothly. Throws simffd::Error for target_vertices >
+// kMaxProceduralVertices.
+SIMFFD_API Mesh make_bar(std::size_t target_vertices);
+
 }  // namespace simffd

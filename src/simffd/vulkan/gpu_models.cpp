@@ -7,6 +7,7 @@
 
 #include "drive_spv.h"
 #include "match_lattice_spv.h"
+#include "metal_drive_spv.h"
 #include "sheet_lattice_spv.h"
 
 namespace simffd::vk::detail {
@@ -66,11 +67,29 @@ const GpuModel kLattice{
     },
 };
 
+// The metal: its own drive (metal_drive.comp, the material in `drive`), the match's chain.
+const GpuModel kMetal{
+    .model = Model::metal,
+    .drive_spirv = ::simffd_spv_metal_drive,
+    .drive_kernel_name = "metal_drive",
+    .lattice_spirv = ::simffd_spv_match_lattice,
+    .lattice_kernel_name = "match_lattice",
+    .uses_spring_kernel = never,
+    .pack = [](const Binding& b, const DeformerSettings& s, gpu::GpuParams& p) {
+        const MetalParams& m = s.metal;
+        p.drive = {m.yield_strength, m.reference_temperature, m.softening_temperature,
+                   m.min_yield_fraction};
+        p.accumulate = {m.max_angle, 0.0f, 0.0f, 0.0f};
+        p.model_params[0] = {m.plastic_rate, m.reference_temperature, 0.0f, 0.0f};
+        p.model_layout = {anchor_slice(b.lattice, m.anchor), 2, 0, 0};
+    },
+};
+
 }  // namespace
 
 const GpuModel& gpu_model(Model model) {
     // The one registry: one line per model, in enum order.
-    static const GpuModel* const registry[] = {&kMatch, &kSheet, &kLattice};
+    static const GpuModel* const registry[] = {&kMatch, &kSheet, &kLattice, &kMetal};
     const auto index = static_cast<std::size_t>(model);
     if (index >= std::size(registry) || registry[index]->model != model)
         throw Error("VulkanDeformer: unknown model " + std::to_string(static_cast<int>(model)));

@@ -1,0 +1,177 @@
+#include <simffd/metal.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <simffd/binding.hpp>
+#include <simffd/deformer.hpp>
+#include <simffd/detail/shared_math.hpp>
+#include <simffd/error.hpp>
+#include <simffd/models.hpp>
+
+namespace simffd {
+namespace shared {
+#include "metal_shared.glsl"
+}  // namespace shared
+
+void validate_metal_params(const MetalParams& p) {
+    if (p.cells < 1 || p.cells > kMaxCellsPerAxis)
+        throw Error("metal: cells must be within 1.." + std::to_string(kMaxCellsPerAxis) +
+                    ", got " + std::to_string(p.cells));
+    auto positive = [](float v, const char* name) {
+        if (!(std::isfinite(v) && v > 0.0f && v <= 1e30f))
+            throw Error(std::string("metal: ") + name + " must be finite and > 0");
+    };
+    positive(p.density, "density");
+    positive(p.yield_strength, "yield_strength");
+    positive(p.reference_temperature, "reference_temperature");
+    positive(p.meters_per_unit, "meters_per_unit");
+    for (int a = 0; a < 3; ++a)
+        if (!(std::abs(p.gravity[a]) <= 1e6f)) throw Error("metal: gravity must be finite (|g| <= 1e6)");
+    if (!(std::isfinite(p.tip_load) && p.tip_load >= 0.0f && p.tip_load <= 1e12f))
+        throw Error("metal: tip_load must be within 0..1e12 kg");
+    if (!(std::isfinite(p.softening_temperature) && p.softening_temperature > p.reference_temperature &&
+          p.softening_temperature <= 1e6f))
+        throw Error("metal: softening_temperature must be above reference_temperature (K)");
+    if (!(p.min_yield_fraction > 0.0f && p.min_yield_fraction <= 1.0f))
+        throw Error("metal: min_yield_fraction must be within (0, 1]");
+    if (!(std::isfinite(p.plastic_rate) && p.plastic_rate >= 0.0f && p.plastic_rate <= kMaxGain))
+        throw Error("metal: plastic_rate must be within 0..1e6 rad/s");
+    if (!(std::isfinite(p.max_angle) && p.max_angle >= 0.0f))
+        throw Error("metal: max_angle must be >= 0 (0 = no cap)");
+    if (p.anchor != Anchor::start && p.anchor != Anchor::end)
+        throw Error("metal: anchor must be start or end (the held end; both ends held is not built)");
+}
+
+std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& l, const MetalParams& p) {
+    const Frame& f = l.frame;
+    const double unit = p.meters_per_unit;
+    // Extents in the lattice frame, and the enclosed volume about the first vertex (small terms).
+    glm::dvec3 lo(1e300), hi(-1e300);
+    for (std::size_t v = 0; v < mesh.vertex_count; ++v) {
+        const glm::vec3 d = mesh.position(v) - f.origin;
+        const glm::dvec3 q(glm::dot(d, f.x), glm::dot(d, f.y), glm::dot(d, f.z));
+        lo = glm::min(lo, q);
+        hi = glm::max(hi, q);
+    }
+    double volume = 0.0;
+    const glm::dvec3 o = mesh.vertex_count ? glm::dvec3(mesh.position(0)) : glm::dvec3(0.0);
+    for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+        const glm::dvec3 a = glm::dvec3(mesh.position(mesh.indices[3 * t])) - o,
+                         b = glm::dvec3(mesh.position(mesh.indices[3 * t + 1])) - o,
+                         c = glm::dvec3(mesh.position(mesh.indices[3 * t + 2])) - o;
+        volume += glm::dot(a, glm::cross(b, c)) / 6.0;
+    }
+    volume = std::abs(volume) * unit * unit * unit;
+    const double bx = (hi.x - lo.x) * unit, by = (hi.y - lo.y) * unit;
+    const double z0 = lo.z * unit, z1 = hi.z * unit;
+    if (!(volume > 0.0) || !std::isfinite(volume))
+        throw Error("metal: the mesh encloses no volume (it needs a closed solid)");
+    if (!(bx > 0.0 && by > 0.0 && z1 > z0))
+        throw Error("metal: the mesh has no cross-section across the lattice axis");
+
+    const double gx = glm::dot(p.gravity, f.x), gy = glm::dot(p.gravity, f.y);
+    const double g_perp = std::sqrt(gx * gx + gy * gy);
+    const glm::dvec2 dir = g_perp > 0.0 ? glm::dvec2(gx, gy) / g_perp : glm::dvec2(0.0);
+    const double section = g_perp > 0.0
+                               ? bx * by * (std::abs(dir.x) * bx + std::abs(dir.y) * by) / 6.0
+                               : bx * by * std::min(bx, by) / 6.0;  // no load: any axis
+    const double lambda = double(p.density) * volume / (z1 - z0);  // kg/m along the bar
+    const double h = double(l.cell_size().z) * unit;
+    const bool toward_end = p.anchor == Anchor::start;  // the free end is at z1
+    const int n = l.cells.z;
+
+    std::vector<glm::vec4> data(static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) {
+        const double c = (k + 0.5) * h;
+        // Σ m·lever over the mesh's extent between the pivot and the free end, cell by cell.
+        double moment = 0.0;
+        for (int j = 0; j < n; ++j) {
+            double a = std::max(j * h, z0), b = std::min((j + 1) * h, z1);
+            if (toward_end) a = std::max(a, c);
+            else b = std::min(b, c);
+            if (!(b > a)) continue;
+            moment += lambda * (b - a) * std::abs(0.5 * (a + b) - c);
+        }
+        const double tip_lever = toward_end ? z1 - c : c - z0;
+        if (tip_lever > 0.0) moment += double(p.tip_load) * tip_lever;
+        data[std::size_t(k)] = glm::vec4(float(g_perp * moment), float(section), float(dir.x), float(dir.y));
+    }
+    return data;
+}
+
+void metal_cell_temperatures(const Lattice& l, std::span<const glm::vec4> faces, const MetalParams& p,
+                             std::vector<float>& temperature) {
+    if (faces.size() != 4 * std::size_t(l.cells.z))
+        throw Error("metal: face value count does not match the lattice");
+    temperature.resize(std::size_t(l.cells.z));
+    for (std::size_t k = 0; k < temperature.size(); ++k)
+        temperature[k] = shared::simffd_metal_cell_temperature(faces[4 * k], faces[4 * k + 1], faces[4 * k + 2],
+                                                               faces[4 * k + 3], p.reference_temperature);
+}
+
+namespace {
+
+glm::vec4 material(const MetalParams& p) {
+    return {p.yield_strength, p.reference_temperature, p.softening_temperature, p.min_yield_fraction};
+}
+
+}  // namespace
+
+void metal_risk(const Binding& b, std::span<const glm::vec4> faces, const MetalParams& p,
+                std::vector<float>& risk) {
+    std::vector<float> t;
+    metal_cell_temperatures(b.lattice, faces, p, t);
+    if (b.cell_data.size() != t.size()) throw Error("metal: the binding has no metal cell data");
+    risk.resize(t.size());
+    for (std::size_t k = 0; k < t.size(); ++k)
+        risk[k] = shared::simffd_metal_risk(t[k], b.cell_data[k], material(p));
+}
+
+void metal_drive(const Binding& b, std::span<const glm::vec4> faces, const MetalParams& p,
+                 std::vector<glm::vec2>& drive) {
+    std::vector<float> risk;
+    metal_risk(b, faces, p, risk);
+    drive.resize(risk.size());
+    for (std::size_t k = 0; k < risk.size(); ++k)
+        drive[k] = shared::simffd_metal_bend_rate(risk[k], b.cell_data[k], p.plastic_rate);
+}
+
+// --- The metal as a model (models.hpp): the match's lattice, faces, pins and chain ---
+
+const ModelDefinition& match_model_definition();  // models.cpp's registry entry
+
+const ModelDefinition& metal_model_definition() {
+    static const ModelDefinition definition{
+        .model = Model::metal,
+        .name = "metal",
+        .simulated = true,
+        .cells = [](const DeformerSettings& s) { return glm::ivec3(1, 1, s.metal.cells); },
+        .fit = [](const MeshView& mesh, const DeformerSettings& s) {
+            return fit_match_lattice(mesh, s.metal.cells, s.padding);
+        },
+        .face_count = [](const Lattice& l) { return 4 * std::size_t(l.cells.z); },
+        .face_of_triangle = match_model_definition().face_of_triangle,  // the 4 side faces
+        .pinned = [](const Lattice& l, const DeformerSettings& s) {
+            return match_pinned(l, s.metal.anchor);
+        },
+        .pivots = match_model_definition().pivots,
+        .cell_data = [](const MeshView& mesh, const Lattice& l, const DeformerSettings& s) {
+            return metal_cell_data(mesh, l, s.metal);
+        },
+        .drive = [](const Binding& b, std::span<const glm::vec4> faces, const DeformerSettings& s,
+                    std::vector<glm::vec2>& drive) { metal_drive(b, faces, s.metal, drive); },
+        // Plastic: θ += dθ/dt·dt with dθ/dt >= 0 along a fixed ĝ, clamped at max_angle.
+        .accumulation = [](const Lattice&, const DeformerSettings& s) {
+            return Accumulation{s.metal.max_angle, false, glm::vec2(0.0f)};
+        },
+        .deform = [](const Binding& b, std::span<const glm::vec2> state, const DeformerSettings& s,
+                     std::vector<glm::vec3>& deformed) {
+            match_lattice(b.lattice, state, s.metal.anchor, deformed);
+        },
+    };
+    return definition;
+}
+
+}  // namespace simffd
