@@ -14,6 +14,7 @@
 #include <simffd/inverse.hpp>
 #include <simffd/lattice.hpp>
 #include <simffd/match.hpp>
+#include <simffd/metal.hpp>
 #include <simffd/models.hpp>
 #include <simffd/mesh.hpp>
 #include <simffd/normals.hpp>

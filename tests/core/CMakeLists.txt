@@ -12,6 +12,7 @@ set(SIMFFD_CORE_TESTS
     test_inverse      # docs/design.md §8 rest <-> world maps (added by the lead in 3e3ba10)
     test_normals      # smooth normals: follow the surface, orientation, mirroring, threads
     test_lattice_model  # Model::lattice: identity, affine, bad points, unknown models
+    test_metal        # heated metal: cantilever moments, yield vs T, sag where hot, no spring-back
 )
 foreach(name IN LISTS SIMFFD_CORE_TESTS)
     add_executable(simffd_core_${name} ${name}.cpp)

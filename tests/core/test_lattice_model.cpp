@@ -125,16 +125,16 @@ TEST(LatticeModel, BadResolutionIsAnError) {
 TEST(Models, UnknownModelIsAnErrorEverywhere) {
     const Mesh mesh = make_sheet(500);
     DeformerSettings s;
-    s.model = static_cast<Model>(3);
+    s.model = static_cast<Model>(4);
     EXPECT_THROW(validate_settings(s), Error);
     EXPECT_THROW(make_binding(mesh.view(), s), Error);
     EXPECT_THROW(CpuDeformer(mesh.view(), s), Error);
     EXPECT_THROW(model_definition(static_cast<Model>(-1)), Error);
     const Lattice l = fit_sheet_lattice(mesh.view(), 2, 2);
-    EXPECT_THROW(proxy_face_count(l, static_cast<Model>(3)), Error);
-    EXPECT_THROW(bin_triangles(mesh.view(), l, static_cast<Model>(3)), Error);
+    EXPECT_THROW(proxy_face_count(l, static_cast<Model>(4)), Error);
+    EXPECT_THROW(bin_triangles(mesh.view(), l, static_cast<Model>(4)), Error);
     // Every registered model is found under its own value.
-    for (Model m : {Model::match, Model::sheet, Model::lattice}) EXPECT_EQ(model_definition(m).model, m);
+    for (Model m : {Model::match, Model::sheet, Model::lattice, Model::metal}) EXPECT_EQ(model_definition(m).model, m);
 }
 
 }  // namespace

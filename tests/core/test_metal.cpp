@@ -1,0 +1,255 @@
+// Heated metal that sags (docs/design.md §11): the cantilever moments against the analytic
+// w·(L−z)²/2 + P·(L−z), the section modulus, the yield falling with T, and the behaviour
+// through CpuDeformer on the built-in bar (along world x, held at x = 0, gravity −z): no bend
+// below yield, a sag where hot and only there, more with a denser metal, no spring-back when
+// the heat moves on or goes.
+//
+// Tolerances: moments 1e-4 relative (float positions, double sums); "no motion" 1e-6 of the
+// 10 cm bar; a sag is asserted at >= 1e-2 of the bar's length, four orders above that.
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include <simffd/detail/shared_math.hpp>
+
+#include "test_util.hpp"
+
+namespace simffd::shared {
+#include "metal_shared.glsl"
+}  // namespace simffd::shared
+
+using namespace simffd;
+using namespace simffd_test;
+
+namespace {
+
+constexpr float kG = 9.81f;
+
+DeformerSettings metal_settings() {
+    DeformerSettings s;
+    s.model = Model::metal;
+    s.threads = 1;
+    s.metal.tip_load = 3.0f;
+    return s;
+}
+
+struct BarRun {
+    Mesh mesh = make_bar(1500);
+    DeformerSettings settings = metal_settings();
+    std::unique_ptr<CpuDeformer> deformer;
+    void start() { deformer = std::make_unique<CpuDeformer>(mesh.view(), settings); }
+    // One step with the per-vertex temperature T(rest position) and no pyrolysis.
+    const StageData& step(const std::function<float(glm::vec3)>& T, float dt = 0.25f) {
+        std::vector<float> t(mesh.positions.size()), p(mesh.positions.size(), 0.0f);
+        for (std::size_t i = 0; i < t.size(); ++i) t[i] = T(mesh.positions[i]);
+        deformer->step(FieldsView{t.data(), p.data(), t.size(), FieldDomain::per_vertex}, dt);
+        return deformer->stages();
+    }
+    // Mean world-z displacement of the vertices, and of those beyond x (the free side).
+    float mean_dz(float beyond_x = -1.0f) const {
+        double sum = 0.0;
+        std::size_t n = 0;
+        for (std::size_t v = 0; v < mesh.positions.size(); ++v)
+            if (mesh.positions[v].x > beyond_x) {
+                sum += deformer->stages().positions[v].z - mesh.positions[v].z;
+                ++n;
+            }
+        return float(sum / double(n));
+    }
+};
+
+// Hot (1500 K) within 1 cm of x = centre, ambient elsewhere: a torch's spot.
+std::function<float(glm::vec3)> hot_spot(float centre) {
+    return [centre](glm::vec3 p) { return std::abs(p.x - centre) < 1.0f ? 1500.0f : 293.15f; };
+}
+float cold(glm::vec3) { return 293.15f; }
+
+TEST(Metal, CantileverMomentsMatchTheAnalyticSum) {
+    const Mesh bar = make_bar(1500);
+    for (Anchor anchor : {Anchor::start, Anchor::end}) {
+        MetalParams p;
+        p.anchor = anchor;
+        p.tip_load = 0.7f;
+        p.density = 2700.0f;
+        const Lattice l = fit_match_lattice(bar.view(), p.cells, 0.0f);
+        const std::vector<glm::vec4> cells = metal_cell_data(bar.view(), l, p);
+        ASSERT_EQ(cells.size(), std::size_t(p.cells));
+        const double L = 0.1, w = kG * 2700.0 * 1e-4, P = kG * 0.7;  // 1 cm² section: 1e-4 m²
+        for (int k = 0; k < p.cells; ++k) {
+            // The pivot in m from the bar's start (the fit pads by 1e-4 of the length anyway).
+            const double z = 0.01 * double(l.cell_center(0, 0, k).x);
+            const double arm = anchor == Anchor::start ? L - z : z;  // to the free end
+            const double expected = w * arm * arm / 2.0 + P * arm;
+            EXPECT_NEAR(cells[k].x, expected, 1e-4 * expected) << "cell " << k;
+            EXPECT_NEAR(cells[k].y, 0.01 * 0.01 * 0.01 / 6.0, 1e-4 * 1.6667e-7);  // b·h²/6
+            // Gravity −z is −e_y of the match lattice: the far part is pulled toward −e_y.
+            EXPECT_NEAR(cells[k].z, 0.0f, 1e-6f);
+            EXPECT_NEAR(cells[k].w, -1.0f, 1e-6f);
+        }
+        // The cells nearer the held end carry more.
+        for (int k = 1; k < p.cells; ++k)
+            EXPECT_EQ(anchor == Anchor::start, cells[k].x < cells[k - 1].x) << k;
+    }
+}
+
+TEST(Metal, GravityAlongTheBarGivesNoMoment) {
+    const Mesh bar = make_bar(800);
+    MetalParams p;
+    p.gravity = {-9.81f, 0.0f, 0.0f};
+    p.tip_load = 5.0f;
+    for (glm::vec4 c : metal_cell_data(bar.view(), fit_match_lattice(bar.view(), p.cells), p)) {
+        EXPECT_EQ(c.x, 0.0f);
+        EXPECT_GT(c.y, 0.0f);
+    }
+}
+
+TEST(Metal, YieldFallsWithTemperature) {
+    const MetalParams p;
+    float last = 2.0f;
+    for (float t = 200.0f; t < 2000.0f; t += 25.0f) {
+        const float f = shared::simffd_metal_yield_fraction(t, p.reference_temperature,
+                                                            p.softening_temperature, p.min_yield_fraction);
+        EXPECT_LE(f, last) << t;
+        EXPECT_GE(f, p.min_yield_fraction - 1e-7f) << t;
+        EXPECT_LE(f, 1.0f) << t;
+        last = f;
+    }
+    EXPECT_EQ(shared::simffd_metal_yield_fraction(p.reference_temperature, p.reference_temperature,
+                                                  p.softening_temperature, p.min_yield_fraction), 1.0f);
+    EXPECT_NEAR(shared::simffd_metal_yield_fraction(p.softening_temperature + 1.0f, p.reference_temperature,
+                                                    p.softening_temperature, p.min_yield_fraction),
+                p.min_yield_fraction, 1e-7f);
+    // So the risk of one cell rises with its temperature.
+    const glm::vec4 cell(1.0f, 1.0e-7f, 0.0f, -1.0f), material(2.5e8f, 293.15f, 1373.0f, 0.02f);
+    EXPECT_LT(shared::simffd_metal_risk(300.0f, cell, material), shared::simffd_metal_risk(1000.0f, cell, material));
+}
+
+TEST(Metal, NoBendBelowYield) {
+    BarRun run;
+    run.start();
+    for (int i = 0; i < 8; ++i) run.step(cold);
+    // Also hot but strong: a bar of full strength everywhere never yields.
+    BarRun strong;
+    strong.settings.metal.min_yield_fraction = 1.0f;
+    strong.start();
+    for (int i = 0; i < 8; ++i) strong.step(hot_spot(3.0f));
+    for (BarRun* r : {&run, &strong}) {
+        std::vector<float> risk;
+        metal_risk(r->deformer->binding(), r->deformer->stages().face_values, r->settings.metal, risk);
+        for (float x : risk) EXPECT_LT(x, 1.0f);
+        for (glm::vec2 s : r->deformer->stages().state) EXPECT_EQ(s, glm::vec2(0.0f));
+        EXPECT_LT(max_dist(r->deformer->stages().positions, r->mesh.positions), 1e-6f * 10.0f);
+    }
+}
+
+TEST(Metal, SagsWhereHotAndOnlyThere) {
+    BarRun run;
+    run.start();
+    for (int i = 0; i < 16; ++i) run.step(hot_spot(3.0f));
+    const StageData& s = run.deformer->stages();
+    std::vector<float> risk;
+    metal_risk(run.deformer->binding(), s.face_values, run.settings.metal, risk);
+    const Lattice& l = run.deformer->binding().lattice;
+    for (int k = 0; k < l.cells.z; ++k) {
+        const float x = l.cell_center(0, 0, k).x;
+        if (std::abs(x - 3.0f) > 1.6f) {  // cold cells: no plastic bend
+            EXPECT_EQ(s.state[k], glm::vec2(0.0f)) << k;
+        } else if (std::abs(x - 3.0f) < 0.5f) {
+            EXPECT_GT(risk[k], 1.0f) << k;
+            EXPECT_LT(s.state[k].y, -0.05f) << k;  // toward −e_y = world down
+        }
+    }
+    // The held side stays (nearly: relaxation spreads the hot cells' strain a little), the
+    // free side comes down.
+    float held = 0.0f;
+    for (std::size_t v = 0; v < run.mesh.positions.size(); ++v)
+        if (run.mesh.positions[v].x < 1.5f)
+            held = std::max(held, glm::length(s.positions[v] - run.mesh.positions[v]));
+    EXPECT_LT(run.mean_dz(), -0.1f);
+    EXPECT_LT(held, 0.02f * std::abs(run.mean_dz(8.0f))) << held << " " << run.mean_dz(8.0f);
+    EXPECT_LT(run.mean_dz(8.0f), -0.5f);  // the far end falls furthest
+    EXPECT_LT(run.mean_dz(8.0f), run.mean_dz());
+}
+
+TEST(Metal, BendsMoreWithHigherDensity) {
+    float sag[2];
+    for (int i = 0; i < 2; ++i) {
+        BarRun run;
+        run.settings.metal.tip_load = 0.0f;  // its own weight only
+        run.settings.metal.yield_strength = 2.0e6f;
+        run.settings.metal.density = i == 0 ? 7850.0f : 19300.0f;
+        run.start();
+        for (int k = 0; k < 8; ++k) run.step(hot_spot(2.0f));
+        sag[i] = run.mean_dz(8.0f);
+    }
+    EXPECT_LT(sag[0], -0.1f);
+    EXPECT_LT(sag[1], sag[0] - 0.1f);
+}
+
+TEST(Metal, NeverSpringsBackAsTheTorchMovesOnAndCools) {
+    BarRun run;
+    run.start();
+    std::vector<glm::vec2> last(std::size_t(run.settings.metal.cells), glm::vec2(0.0f));
+    float sag = 0.0f;
+    auto check = [&](const std::function<float(glm::vec3)>& T, int steps) {
+        for (int i = 0; i < steps; ++i) {
+            const StageData& s = run.step(T);
+            for (std::size_t k = 0; k < last.size(); ++k) {
+                EXPECT_LE(s.state[k].y, last[k].y) << k;  // |θ| only grows (θy <= 0 here)
+                EXPECT_EQ(s.state[k].x, 0.0f);
+                last[k] = s.state[k];
+            }
+            EXPECT_LE(run.mean_dz(8.0f), sag + 1e-6f);
+            sag = run.mean_dz(8.0f);
+        }
+    };
+    check(hot_spot(2.0f), 6);  // the torch at 2 cm ...
+    check(hot_spot(5.0f), 6);  // ... moves to 5 cm ...
+    const float hot_sag = sag;
+    check(cold, 6);            // ... and goes out
+    EXPECT_LT(hot_sag, -0.1f);
+    EXPECT_EQ(sag, hot_sag);   // cold: nothing moves any more
+    for (glm::vec2 d : run.deformer->stages().drive) EXPECT_EQ(d, glm::vec2(0.0f));
+}
+
+TEST(Metal, MaxAngleCapsEachCell) {
+    BarRun run;
+    run.settings.metal.max_angle = 0.05f;
+    run.settings.metal.plastic_rate = 10.0f;
+    run.start();
+    for (int i = 0; i < 4; ++i) run.step(hot_spot(3.0f));
+    for (glm::vec2 s : run.deformer->stages().state) EXPECT_GE(s.y, -0.05f);
+}
+
+TEST(Metal, BadInputIsAnError) {
+    const Mesh bar = make_bar(500);
+    auto bad = [&](auto edit) {
+        DeformerSettings s = metal_settings();
+        edit(s.metal);
+        EXPECT_THROW(validate_settings(s), Error);
+        EXPECT_THROW(CpuDeformer(bar.view(), s), Error);
+    };
+    bad([](MetalParams& p) { p.cells = 0; });
+    bad([](MetalParams& p) { p.density = 0.0f; });
+    bad([](MetalParams& p) { p.density = NAN; });
+    bad([](MetalParams& p) { p.yield_strength = -1.0f; });
+    bad([](MetalParams& p) { p.softening_temperature = p.reference_temperature; });
+    bad([](MetalParams& p) { p.min_yield_fraction = 0.0f; });
+    bad([](MetalParams& p) { p.min_yield_fraction = 1.5f; });
+    bad([](MetalParams& p) { p.plastic_rate = -1.0f; });
+    bad([](MetalParams& p) { p.max_angle = -0.1f; });
+    bad([](MetalParams& p) { p.tip_load = INFINITY; });
+    bad([](MetalParams& p) { p.gravity.z = NAN; });
+    bad([](MetalParams& p) { p.meters_per_unit = 0.0f; });
+    bad([](MetalParams& p) { p.anchor = Anchor::middle; });
+    // A mesh without volume (one triangle) or without a cross-section.
+    const Mesh flat = make_mesh({{0, 0, 0}, {5, 0, 0}, {5, 1, 0}}, {0, 1, 2});
+    EXPECT_THROW(CpuDeformer(flat.view(), metal_settings()), Error);
+    // The drive refuses face values of another lattice.
+    CpuDeformer d(bar.view(), metal_settings());
+    std::vector<float> risk;
+    std::vector<glm::vec4> wrong(3, glm::vec4(0.0f));
+    EXPECT_THROW(metal_risk(d.binding(), wrong, metal_settings().metal, risk), Error);
+}
+
+}  // namespace
