@@ -8,6 +8,7 @@ add_executable(simffd_gpu_tests
     test_lattice_model.cpp
     test_lattice_planes.cpp
     test_maps.cpp
+    test_metal.cpp
     test_parity.cpp
     test_vulkan_deformer.cpp)
 target_link_libraries(simffd_gpu_tests PRIVATE simffd::vulkan GTest::gtest_main)
