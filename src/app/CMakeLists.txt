@@ -51,6 +51,7 @@ add_library(simffd_app_lib STATIC
     renderer.cpp renderer.hpp
     run.cpp run.hpp
     run_report.cpp run_report.hpp
+    metal_view.cpp metal_view.hpp
     ${SIMFFD_APP_SPIRV_HEADERS})
 target_include_directories(simffd_app_lib
     PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}

@@ -82,7 +82,7 @@ int run_cli(int argc, char** argv) {
     const CLI::Validator finite_positive = number_in(0.0, 3.4e38, "(0, 3.4e38]");
     const CLI::Validator not_empty(
         [](std::string& text) -> std::string { return text.empty() ? "must not be empty" : ""; }, "");
-    CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, SCENE.json, or --mesh FILE");
+    CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, metal, SCENE.json, or --mesh FILE");
     std::string target, mesh_file, model, backend;
     std::optional<std::string> out;
     std::optional<int> frames, width, height, substeps, contact_columns, contact_frames;
@@ -91,9 +91,9 @@ int run_cli(int argc, char** argv) {
     std::optional<std::size_t> vertices;
     std::vector<float> ignite;
     bool verify = false, export_meshes = false, no_render = false, quiet = false;
-    run->add_option("scene", target, "match | sheet | path to a scene .json");
+    run->add_option("scene", target, "match | sheet | metal | path to a scene .json");
     run->add_option("--mesh", mesh_file, "Mesh file to burn (OBJ, PLY, STL, OFF, glTF, ...)")->check(not_empty);
-    run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet"}));
+    run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet", "metal"}));
     run->add_option("--frames", frames, "Frames to simulate and render")->check(integer_in(1, 100000));
     run->add_option("--dt", dt, "Simulated seconds per frame")->check(number_in(0.0, 60.0, "(0, 60] s"));
     run->add_option("--substeps", substeps, "Burn + deform steps per frame")->check(integer_in(1, 1000));
@@ -109,7 +109,7 @@ int run_cli(int argc, char** argv) {
     run->add_flag("--no-render", no_render, "No PNG frames or contact sheet (no Vulkan needed with --backend cpu)");
     run->add_option("--width", width, "Image width in pixels")->check(integer_in(16, 8192));
     run->add_option("--height", height, "Image height in pixels")->check(integer_in(16, 8192));
-    run->add_option("--ignite", ignite, "Light the object at world point X,Y,Z (snapped onto the surface)")
+    run->add_option("--ignite", ignite, "Light the object at world point X,Y,Z (snapped onto the surface; metal: a fixed torch there)")
         ->expected(3)->delimiter(',');
     run->add_option("--seed", seed, "Seed of the fuel variation and the sheet's random fold axes")
         ->check(integer_in(0, 4294967295LL));
@@ -122,7 +122,7 @@ int run_cli(int argc, char** argv) {
     // ---- scene ----
     CLI::App* scene_cmd = app.add_subcommand("scene", "Print a built-in scene as JSON (a starting point for SCENE.json)");
     std::string scene_name;
-    scene_cmd->add_option("name", scene_name, "match | sheet")->required()->check(CLI::IsMember({"match", "sheet"}));
+    scene_cmd->add_option("name", scene_name, "match | sheet | metal")->required()->check(CLI::IsMember({"match", "sheet", "metal"}));
 
     try {
         app.parse(argc, argv);
@@ -142,10 +142,10 @@ int run_cli(int argc, char** argv) {
         if (!model.empty() && mesh_file.empty())
             throw UsageError("--model applies to --mesh only (the scene's model is its \"model\" key)");
         Scene scene;
+        const bool builtin = target == "match" || target == "sheet" || target == "metal";
         if (!mesh_file.empty()) {
-            std::string m = !model.empty() ? model : (target == "sheet" ? "sheet" : "match");
-            if (!target.empty() && target != "match" && target != "sheet")
-                throw UsageError("give either a scene file or --mesh, not both");
+            if (!target.empty() && !builtin) throw UsageError("give either a scene file or --mesh, not both");
+            const std::string m = !model.empty() ? model : !target.empty() ? target : "match";
             scene = builtin_scene(m);
             scene.name = std::filesystem::path(mesh_file).stem().string();
             scene.mesh.file = mesh_file;
@@ -154,12 +154,12 @@ int run_cli(int argc, char** argv) {
             // No thresholds: a cell bends toward its hotter face by the difference alone.
             scene.deformer.match.temperature_threshold = 0.0f;
             scene.deformer.match.pyrolysis_threshold = 0.0f;
-        } else if (target == "match" || target == "sheet") {
+        } else if (builtin) {
             scene = builtin_scene(target);
         } else if (!target.empty()) {
             scene = load_scene_file(target);
         } else {
-            throw Error("nothing to run: give match, sheet, a scene .json, or --mesh FILE (see simffd run --help)");
+            throw Error("nothing to run: give match, sheet, metal, a scene .json, or --mesh FILE (see simffd run --help)");
         }
 
         RunSettings& r = scene.run;
@@ -178,6 +178,7 @@ int run_cli(int argc, char** argv) {
         if (!ignite.empty()) {
             scene.ignition.auto_point = false;
             scene.ignition.ignition.point = {ignite[0], ignite[1], ignite[2]};
+            scene.ignition.ignition.travel_time = 0.0f;  // a torch held there
         }
         if (vertices) scene.mesh.target_vertices = *vertices;
         if (contact_columns) r.contact_columns = *contact_columns;

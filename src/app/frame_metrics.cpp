@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
+
+#include <simffd/error.hpp>
 
 namespace simffd::app {
 
@@ -13,6 +16,16 @@ struct Box {
     float diagonal() const { return lo.x <= hi.x ? glm::length(hi - lo) : 0.0f; }
 };
 }  // namespace
+
+bool bends_as_chain(Model model) {
+    switch (model) {
+        case Model::match:
+        case Model::metal: return true;
+        case Model::sheet:
+        case Model::lattice: return false;
+    }
+    throw Error("frame metrics: unknown model " + std::to_string(int(model)));
+}
 
 FrameMetrics::FrameMetrics(Model model, const Lattice& lattice, std::span<const glm::vec3> rest_lattice,
                            const glm::mat4& to_world, std::span<const glm::vec3> rest, bool free_end_is_start)
@@ -30,7 +43,7 @@ FrameMetrics::FrameMetrics(Model model, const Lattice& lattice, std::span<const 
     prev_ = free_end_is_start ? 1 : n - 1;
     glm::vec3 axis(1.0f, 0.0f, 0.0f);
     if (!rest_lattice_.empty()) {
-        if (model == Model::match)
+        if (bends_as_chain(model))
             axis = slice(rest_lattice_, n) - slice(rest_lattice_, 0);
         else
             axis = lat(rest_lattice_, lattice.vertex_index(lattice.cells.x, 0, 0)) -
@@ -53,9 +66,10 @@ glm::vec3 FrameMetrics::slice(std::span<const glm::vec3> l, int k) const {
 
 void FrameMetrics::measure(std::span<const glm::vec3> world, std::span<const glm::vec3> relaxed, FrameRecord& rec) {
     float max_lift = -std::numeric_limits<float>::max(), max_d = 0;
-    double sum_d = 0;
+    double sum_d = 0, sum_lift = 0;
     for (std::size_t v = 0; v < world.size() && v < rest_.size(); ++v) {
         max_lift = std::max(max_lift, world[v].z - rest_[v].z);
+        sum_lift += world[v].z - rest_[v].z;
         const float d = glm::length(world[v] - rest_[v]);
         max_d = std::max(max_d, d);
         sum_d += d;
@@ -63,6 +77,7 @@ void FrameMetrics::measure(std::span<const glm::vec3> world, std::span<const glm
     rec.max_lift = world.empty() ? 0.0f : max_lift;
     rec.max_displacement = max_d / diagonal_;
     rec.mean_displacement = world.empty() ? 0.0f : float(sum_d / double(world.size()) / diagonal_);
+    rec.mean_lift = world.empty() ? 0.0f : float(sum_lift / double(world.size()));
 
     if (relaxed.size() != rest_lattice_.size() || relaxed.empty()) return;
     std::vector<glm::vec3> now(relaxed.size());
@@ -75,7 +90,7 @@ void FrameMetrics::measure(std::span<const glm::vec3> world, std::span<const glm
     rec.lattice_change = change / lattice_diagonal_;
     previous_lattice_ = std::move(now);
 
-    if (model_ == Model::match) {
+    if (bends_as_chain(model_)) {
         // The angle between the free end's axis now and at rest; positive when it turned
         // toward +z (for an axis along z: any bend counts as positive).
         const glm::vec3 d = slice(relaxed, tip_) - slice(relaxed, prev_);

@@ -14,6 +14,11 @@
 
 namespace simffd::app {
 
+// True for the models that bend a 1×1×N chain from a held end (match, metal: tip angle and
+// lift of the free end), false for the lattices measured at their corners (sheet, lattice);
+// simffd::Error for a value that is no model.
+bool bends_as_chain(Model model);
+
 class FrameMetrics {
 public:
     // rest: world-space rest vertices; rest_lattice: object-space rest lattice vertices.

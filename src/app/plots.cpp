@@ -20,13 +20,13 @@ namespace fs = std::filesystem;
 std::string per_frame_csv(std::span<const FrameRecord> frames) {
     std::ostringstream s;
     s << "frame,time,tip_angle_deg,tip_lift,max_lift,max_displacement,mean_displacement,max_stretch,"
-         "inverted_tets,max_temperature,burning_fraction,charred_fraction,lattice_change\n";
+         "inverted_tets,max_temperature,burning_fraction,charred_fraction,lattice_change,max_risk,mean_lift\n";
     char line[512];
     for (const FrameRecord& r : frames) {
-        std::snprintf(line, sizeof line, "%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%zu,%.6g,%.6g,%.6g,%.6g\n", r.frame,
+        std::snprintf(line, sizeof line, "%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%zu,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", r.frame,
                       r.time, r.tip_angle_deg, r.tip_lift, r.max_lift, r.max_displacement, r.mean_displacement,
                       r.max_stretch, r.inverted_tets, r.max_temperature, r.burning_fraction, r.charred_fraction,
-                      r.lattice_change);
+                      r.lattice_change, r.max_risk, r.mean_lift);
         s << line;
     }
     return s.str();

@@ -17,7 +17,7 @@
 namespace simffd::app {
 
 std::string per_frame_csv(std::span<const FrameRecord> frames);
-std::string gnuplot_script(bool match_model);
+std::string gnuplot_script(bool match_model);  // true: a 1×1×N chain (bends_as_chain)
 
 // The outcome of running a helper program.
 struct ToolResult {

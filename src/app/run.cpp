@@ -17,6 +17,7 @@
 #include <simffd/vulkan.hpp>
 
 #include "frame_metrics.hpp"
+#include "metal_view.hpp"
 #include "gltf_export.hpp"
 #include "image.hpp"
 #include "mesh_io.hpp"
@@ -125,15 +126,21 @@ StageErrors compare_stages(const StageData& g, const StageData& c) {
 }
 
 Mesh scene_mesh(const Scene& s) {
-    if (s.mesh.file.empty())
-        return s.model == Model::match ? make_matchstick(s.mesh.target_vertices)
-                                       : make_sheet(s.mesh.target_vertices);
+    const std::size_t n = s.mesh.target_vertices;
+    if (s.mesh.file.empty()) switch (s.model) {
+            case Model::match: return make_matchstick(n);
+            case Model::sheet: return make_sheet(n);
+            case Model::metal: return make_bar(n);
+            default: throw Error("no built-in mesh for this model");
+        }
     Mesh mesh = load_mesh(s.mesh.file, import_limits_from_environment());
     if (s.mesh.normalize) {
-        if (s.model == Model::match)
-            normalize_mesh(mesh, 5.0f, {2.5f, 0.0f, 0.0f});
-        else
-            normalize_mesh(mesh, 8.0f, {4.0f, 3.0f, 0.0f});
+        switch (s.model) {  // the size and place of the model's built-in mesh
+            case Model::match: normalize_mesh(mesh, 5.0f, {2.5f, 0.0f, 0.0f}); break;
+            case Model::sheet: normalize_mesh(mesh, 8.0f, {4.0f, 3.0f, 0.0f}); break;
+            case Model::metal: normalize_mesh(mesh, 10.0f, {5.0f, 0.0f, 0.0f}); break;
+            default: throw Error("no mesh normalisation for this model");
+        }
         compute_vertex_normals(mesh);
     }
     return mesh;
@@ -190,6 +197,7 @@ private:
     std::unique_ptr<CpuDeformer> cpu_;
     const Deformer* primary_ = nullptr;
     std::unique_ptr<FrameMetrics> metrics_;
+    std::unique_ptr<MetalView> metal_;  // Model::metal: fracture risk and colours
     std::unique_ptr<Renderer> renderer_;
     StageData gpu_stages_;
 
@@ -239,7 +247,9 @@ void SceneRun::load_inputs() {
     // The igniter sits on the mesh: the whole free end of a match, the sheet's corner, or the
     // given world point snapped onto the surface (a point in empty space lights nothing).
     burn::Ignition ignition = scene_.ignition.ignition;
-    if (scene_.ignition.auto_point) {
+    if (scene_.burn.heating_only) {
+        ignition.vertices.clear();  // a torch: a world point whose Gaussian reaches the surface
+    } else if (scene_.ignition.auto_point) {
         ignition = burn::auto_ignition(view, scene_.model == Model::match, ignition);
     } else {
         MeshView world_view = view;
@@ -262,7 +272,9 @@ void SceneRun::load_inputs() {
     for (auto& p : mesh_.positions) rb.add(p);
     const bool builtin_match = scene_.model == Model::match && scene_.mesh.file.empty();
     for (std::size_t v = 0; v < nv_; ++v) {
-        if (scene_.model == Model::sheet)
+        if (scene_.model == Model::metal)
+            base_[v] = {0.56f, 0.58f, 0.62f};  // colours come from MetalView
+        else if (scene_.model == Model::sheet)
             base_[v] = {0.93f, 0.91f, 0.85f};
         else if (builtin_match && mesh_.positions[v].x > rb.lo.x + 0.88f * (rb.hi.x - rb.lo.x))
             base_[v] = {0.55f, 0.09f, 0.07f};
@@ -289,9 +301,12 @@ void SceneRun::make_devices() {
     if (use_vulkan) gpu_ = std::make_unique<vk::VulkanDeformer>(context_, view, settings_);
     if (!use_vulkan || run_.verify) cpu_ = std::make_unique<CpuDeformer>(view, settings_);
     primary_ = gpu_ ? static_cast<const Deformer*>(gpu_.get()) : cpu_.get();
+    const Anchor held = scene_.model == Model::metal ? settings_.metal.anchor : settings_.match.anchor;
     metrics_ = std::make_unique<FrameMetrics>(scene_.model, primary_->binding().lattice,
                                               primary_->binding().rest_lattice, settings_.object_to_world,
-                                              world_rest_, settings_.match.anchor == Anchor::end);
+                                              world_rest_, held == Anchor::end);
+    if (scene_.model == Model::metal)
+        metal_ = std::make_unique<MetalView>(primary_->binding(), mesh_.positions, settings_.metal);
 
     // The camera's azimuth is measured from the mesh's main axis (FrameMetrics::heading_deg),
     // so the match's bending plane faces the camera however the mesh lies.
@@ -390,7 +405,10 @@ void SceneRun::step_frame() {
     std::copy(sim_->burnt_away().begin(), sim_->burnt_away().end(), burnt_.begin());
 
     const burn::BurnSim& sim = *sim_;
-    for (std::size_t i = 0; i < nv_; ++i)
+    if (metal_) {
+        metal_->update((gpu_ ? gpu_stages_ : cpu_->stages()).face_values);
+        metal_->colors(sim.temperature(), colors_);
+    } else for (std::size_t i = 0; i < nv_; ++i)
         colors_[i] = burn_color(base_[i], sim.temperature()[i], sim.fuel()[i], scene_.burn.initial_fuel,
                                 sim.charred()[i] != 0, sim.pyrolysis_rate()[i]);
     if (!renderer_) return;
@@ -418,6 +436,7 @@ void SceneRun::record_frame(int f) {
     rec.burning_fraction = sim_->stats().burning_fraction;
     rec.charred_fraction = sim_->stats().charred_fraction;
     metrics_->measure(world_, st.lattice_relaxed, rec);
+    if (metal_) rec.max_risk = metal_->max_risk();
     result_.frames.push_back(rec);
 
     if (renderer_) {
@@ -479,7 +498,7 @@ RunResult SceneRun::finish() {
         timers_.animation += ms_since(t);
     }
     write_file_atomic((out_ / "per_frame.csv").string(), per_frame_csv(result_.frames));
-    write_file_atomic((out_ / "plots.gp").string(), gnuplot_script(scene_.model == Model::match));
+    write_file_atomic((out_ / "plots.gp").string(), gnuplot_script(bends_as_chain(scene_.model)));
     written("per_frame.csv");
     {
         auto t = Clock::now();
@@ -506,6 +525,7 @@ RunResult SceneRun::finish() {
     totals_.lattice_vertices = primary_->binding().lattice.vertex_count();
     totals_.simulated_seconds = sim_->time();
     totals_.ignited = sim_->ever_ignited();
+    if (metal_) totals_.cell_risk = metal_->risk();
     if (!totals_.ignited) {
         totals_.notes.push_back("nothing ignited: no vertex ever reached the ignition temperature");
         std::fprintf(stderr, "simffd: warning: nothing ignited (no vertex reached %g K); see ignition in the scene or --ignite\n",

@@ -41,6 +41,8 @@ struct FrameRecord {
     // Largest move of a lattice vertex since the previous frame (frame 0: since rest),
     // relative to the rest lattice's bbox diagonal (issue 13: how fast the lattice moves).
     float lattice_change = 0;
+    float max_risk = 0;         // metal: the largest cell moment / yield moment (else 0)
+    float mean_lift = 0;        // mean over vertices of z − z_rest (< 0: the object sagged)
 };
 
 struct RunResult {

@@ -13,7 +13,7 @@ json make_summary(const Scene& scene, const RunResult& result, const RunTotals& 
     const RunSettings& run = scene.run;
     json per_frame = json::array();
     std::size_t max_inverted = 0;
-    float worst_stretch = 1.0f, max_lift = 0, max_disp = 0, max_change = 0, max_angle = 0;
+    float worst_stretch = 1.0f, max_lift = 0, max_disp = 0, max_change = 0, max_angle = 0, max_risk = 0;
     for (const FrameRecord& r : result.frames) {
         per_frame.push_back({{"frame", r.frame},
                              {"time", r.time},
@@ -27,13 +27,16 @@ json make_summary(const Scene& scene, const RunResult& result, const RunTotals& 
                              {"max_temperature", r.max_temperature},
                              {"burning_fraction", r.burning_fraction},
                              {"charred_fraction", r.charred_fraction},
-                             {"lattice_change", r.lattice_change}});
+                             {"lattice_change", r.lattice_change},
+                             {"max_risk", r.max_risk},
+                             {"mean_lift", r.mean_lift}});
         max_inverted = std::max(max_inverted, r.inverted_tets);
         worst_stretch = std::max(worst_stretch, r.max_stretch);
         max_lift = std::max(max_lift, r.max_lift);
         max_disp = std::max(max_disp, r.max_displacement);
         max_change = std::max(max_change, r.lattice_change);
         if (std::abs(r.tip_angle_deg) > std::abs(max_angle)) max_angle = r.tip_angle_deg;
+        max_risk = std::max(max_risk, r.max_risk);
     }
     const FrameRecord& last = result.frames.back();
     const int gs = t.gpu_steps;
@@ -74,14 +77,19 @@ json make_summary(const Scene& scene, const RunResult& result, const RunTotals& 
                    {"max_lift", last.max_lift},
                    {"max_displacement", last.max_displacement},
                    {"mean_displacement", last.mean_displacement},
+                   {"mean_lift", last.mean_lift},
                    {"charred_fraction", last.charred_fraction}};
     sj["extremes"] = {{"tip_angle_deg", max_angle},
                       {"max_lift", max_lift},
                       {"max_displacement", max_disp},
-                      {"lattice_change", max_change}};
+                      {"lattice_change", max_change},
+                      {"max_risk", max_risk}};
     sj["outputs"] = t.outputs;
     sj["notes"] = t.notes;
     sj["ignited"] = t.ignited;
+    // Metal: moment / yield moment per cell (> 1: bending plastically), from the held end.
+    sj["fracture_risk"] = t.cell_risk.empty() ? json(nullptr)
+                                              : json{{"per_cell", t.cell_risk}, {"max", last.max_risk}};
     sj["per_frame"] = per_frame;
     return sj;
 }

@@ -35,6 +35,7 @@ struct RunTotals {
     float camera_azimuth_deg = 0;     // as used: the scene's + the mesh heading
     nlohmann::json outputs = nlohmann::json::object();  // per output file: written / note
     std::vector<std::string> notes;   // optional outputs not made, and why
+    std::vector<float> cell_risk;     // metal: the fracture risk per cell at the end
 };
 
 nlohmann::json make_summary(const Scene& scene, const RunResult& result, const RunTotals& totals);

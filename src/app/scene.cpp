@@ -51,8 +51,31 @@ Scene builtin_scene(const std::string& name) {
         s.camera.elevation_deg = 40.0f;
         s.camera.margin = 1.25f;
         s.camera.target_offset = {0.0f, 0.0f, 0.15f};
+    } else if (name == "metal") {
+        // A steel bar held at x = 0 with a 3 kg weight hung from its free end, heated from
+        // below by a torch that travels from 2.5 to 5.5 cm over 12 s (docs/design.md §11).
+        s.model = Model::metal;
+        s.mesh.target_vertices = 6000;
+        s.deformer.metal.tip_load = 3.0f;
+        s.deformer.relax.iterations = 128;
+        s.burn.heating_only = true;
+        s.burn.diffusivity = 0.12f;   // cm²/s: steel's ~1.2e-5 m²/s
+        s.burn.cooling_rate = 0.02f;  // 1/s: a bar in still air
+        s.ignition.auto_point = false;
+        burn::Ignition& torch = s.ignition.ignition;
+        torch.point = {2.5f, 0.0f, -0.9f};
+        torch.path_end = {5.5f, 0.0f, -0.9f};
+        torch.travel_time = 12.0f;
+        torch.radius = 0.6f;
+        torch.temperature = 1750.0f;
+        torch.duration = 12.0f;
+        torch.heat_transfer = 1.5f;
+        s.run.frames = 60;
+        s.camera.elevation_deg = 8.0f;
+        s.camera.margin = 0.85f;
+        s.camera.target_offset = {0.0f, 0.0f, -0.25f};
     } else {
-        throw Error("unknown built-in scene '" + name + "' (expected match or sheet)");
+        throw Error("unknown built-in scene '" + name + "' (expected match, sheet or metal)");
     }
     return s;
 }
@@ -65,7 +88,8 @@ struct EnumNames;
 template <>
 struct EnumNames<Model> {
     static constexpr std::pair<Model, const char*> v[] = {{Model::match, "match"},
-                                                          {Model::sheet, "sheet"}};
+                                                          {Model::sheet, "sheet"},
+                                                          {Model::metal, "metal"}};
 };
 template <>
 struct EnumNames<Anchor> {
@@ -354,6 +378,20 @@ void describe_scene(Io& io, S& s) {
             r.field("omega", d.relax.omega);
             r.field("iterations", d.relax.iterations);
         });
+        x.object("metal", [&](auto& m) {
+            m.field("cells", d.metal.cells);
+            m.field("density", d.metal.density);
+            m.field("gravity", d.metal.gravity);
+            m.field("tip_load", d.metal.tip_load);
+            m.field("yield_strength", d.metal.yield_strength);
+            m.field("reference_temperature", d.metal.reference_temperature);
+            m.field("softening_temperature", d.metal.softening_temperature);
+            m.field("min_yield_fraction", d.metal.min_yield_fraction);
+            m.field("plastic_rate", d.metal.plastic_rate);
+            m.field("max_angle", d.metal.max_angle);
+            m.field("meters_per_unit", d.metal.meters_per_unit);
+            m.field("anchor", d.metal.anchor);
+        });
     });
     auto& b = s.burn;
     io.object("burn", [&](auto& x) {
@@ -383,6 +421,7 @@ void describe_scene(Io& io, S& s) {
         x.field("diffusion_iterations", b.diffusion_iterations);
         x.field("char_oxidation_speed", b.char_oxidation_speed);
         x.field("threads", b.threads);
+        x.field("heating_only", b.heating_only);
     });
     io.object("ignition", [&](auto& x) {
         x.field("auto", s.ignition.auto_point);
@@ -391,6 +430,8 @@ void describe_scene(Io& io, S& s) {
         x.field("temperature", s.ignition.ignition.temperature);
         x.field("duration", s.ignition.ignition.duration);
         x.field("heat_transfer", s.ignition.ignition.heat_transfer);
+        x.field("path_end", s.ignition.ignition.path_end);
+        x.field("travel_time", s.ignition.ignition.travel_time);
     });
     io.object("camera", [&](auto& x) {
         x.field("azimuth_deg", s.camera.azimuth_deg);
@@ -434,7 +475,7 @@ Scene scene_from_json(const json& j) {
         // A file starts from the built-in scene of its model.
         Model model = Model::match;
         top.field("model", model);
-        s = builtin_scene(model == Model::match ? "match" : "sheet");
+        s = builtin_scene(enum_name(model));  // every named model has its built-in scene
         describe_scene(top, s);
     }
     validate_scene(s);

@@ -175,6 +175,7 @@ BurnSim::BurnSim(const MeshView& mesh, const BurnParams& params, const Ignition&
                   float(1 << 24);  // [0, 1)
         fuel0_[n] = std::clamp(params_.initial_fuel * (1.0f + params_.fuel_noise * (2.0f * u - 1.0f)),
                                0.0f, 1.0f);
+        if (params_.heating_only) fuel0_[n] = 0.0f;  // nothing to burn
     }
     reset();
 }

@@ -87,6 +87,10 @@ struct BurnParams {
     int max_substeps = 4096;
     int diffusion_iterations = 4;         // 1..64
     int threads = 0;                      // 0 = hardware concurrency; results do not depend on it
+    // Heating only (the metal model, docs/design.md §11): no fuel, so no pyrolysis, char,
+    // combustion heat or flame plume; the Ignition is a torch whose weight falls off as a
+    // Gaussian, exp(−d²/(2·radius²)) out to 3·radius; diffusion and cooling as above.
+    bool heating_only = false;
 };
 
 // An external flame that lights the object for `duration` seconds, heating toward
@@ -104,6 +108,10 @@ struct Ignition {
     float duration = 1.5f;                // s
     float heat_transfer = 4.0f;           // 1/s
     std::vector<std::uint32_t> vertices;  // rest-mesh vertex indices; empty = use point
+    // A moving flame (a torch): with travel_time > 0 the point goes from `point` to
+    // `path_end` at constant speed over travel_time seconds, then stays there.
+    glm::vec3 path_end{0.0f};
+    float travel_time = 0.0f;             // s; 0 = a fixed point
 };
 
 // Throws simffd::Error for a parameter out of range (non-finite, negative where a rate or
@@ -141,7 +149,8 @@ Ignition auto_ignition(const MeshView& mesh, bool match, Ignition base = {});
 //   - automatic igniter: BurnSim(rest, params, auto_ignition(rest, model == match, scene_ig));
 //   - --ignite X,Y,Z (world): ig.point = nearest_surface_point(world_rest_view, {X, Y, Z})
 //     with ig.vertices empty; warn when the snap moved it by more than ig.radius;
-//   - at the end: !sim.ever_ignited() → warn "nothing ignited" and report "ignited": false.
+//   - at the end: !sim.ever_ignited() → warn "nothing ignited" and report "ignited": false
+//     (heating_only: some vertex reached ignition_temperature, i.e. the torch took hold).
 
 struct BurnStats {
     float max_temperature = 0.0f;     // K

@@ -24,6 +24,9 @@ void validate_ignition(const Ignition& ig) {
     require(finite(ig.duration) && ig.duration >= 0.0f, "ignition.duration must be >= 0");
     require(finite(ig.heat_transfer) && ig.heat_transfer >= 0.0f,
             "ignition.heat_transfer must be >= 0");
+    require(finite(ig.path_end.x) && finite(ig.path_end.y) && finite(ig.path_end.z),
+            "ignition.path_end must be finite");
+    require(finite(ig.travel_time) && ig.travel_time >= 0.0f, "ignition.travel_time must be >= 0");
 }
 
 glm::vec3 nearest_surface_point(const MeshView& mesh, glm::vec3 p) {

@@ -40,13 +40,25 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
         std::size_t nearest = 0;
         float nearest_d = std::numeric_limits<float>::infinity();
         bool any = false;
+        // A torch moves along its path; heating only: a Gaussian spot out to 3 radii.
+        const float along = ignition_.travel_time > 0.0f
+                                ? float(std::min(time_ / double(ignition_.travel_time), 1.0))
+                                : 0.0f;
+        const glm::vec3 point = ignition_.point + along * (ignition_.path_end - ignition_.point);
+        const float reach = p.heating_only ? 3.0f : 1.0f;
         for (std::size_t n = 0; n < node_count_; ++n) {
-            float d = glm::length(node_world_[n] - ignition_.point) / ignition_.radius;
-            igniter_[n] = d < 1.0f ? 1.0f - d * d : 0.0f;
-            any |= d < 1.0f;
+            float d = glm::length(node_world_[n] - point) / ignition_.radius;
+            igniter_[n] = d >= reach ? 0.0f : p.heating_only ? std::exp(-0.5f * d * d) : 1.0f - d * d;
+            any |= d < reach;
             if (d < nearest_d) nearest_d = d, nearest = n;
         }
         if (!any && node_count_ > 0) igniter_[nearest] = 1.0f;
+    }
+    if (p.heating_only) {  // nothing burns: no plume to sum
+        std::fill(exposure_.begin(), exposure_.end(), 0.0f);
+        stats_.plume_sources = 0;
+        stats_.plume_points = 0;
+        return;
     }
 
     // The plume grid: cells over the world box, spacing emitter_cell (z: at most

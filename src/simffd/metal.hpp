@@ -30,8 +30,8 @@ struct MetalParams {
     float reference_temperature = 293.15f;   // K: full strength at and below
     float softening_temperature = 1300.0f;   // K: σ_y reaches min_yield_fraction·σ_0
     float min_yield_fraction = 0.02f;        // σ_y(T >= T_soft)/σ_0, in (0, 1]
-    float plastic_rate = 0.05f;              // rad/s of bend per unit of (risk − 1)
-    float max_angle = 0.6f;                  // rad of plastic bend per cell; 0 = no cap
+    float plastic_rate = 0.02f;              // rad/s of bend per unit of (risk − 1)
+    float max_angle = 0.3f;                  // rad of plastic bend per cell; 0 = no cap
     float meters_per_unit = 0.01f;           // mesh units → m (the built-in meshes are in cm)
     Anchor anchor = Anchor::start;           // the held end: start or end (middle: Error)
 };

@@ -64,7 +64,7 @@ TEST_F(CliUsage, ParserErrorsArePrefixedUsageErrors) {
         {{"run", "match", "--model", "sheet"},
          "simffd: --model applies to --mesh only (the scene's model is its \"model\" key)"},
         {{"run", "match", "--no-such-option"}, "simffd: The following argument was not expected: --no-such-option"},
-        {{"scene", "cube"}, "simffd: name: cube not in {match,sheet}"},
+        {{"scene", "cube"}, "simffd: name: cube not in {match,sheet,metal}"},
         {{}, "simffd: A subcommand is required"},
     };
     for (const Case& c : cases) {
