@@ -125,6 +125,58 @@ TEST(AppGpu, SheetCurls) {
     remove_out(out);
 }
 
+// Issue 14.3: the heated bar sags where the torch heated it, downward, never back up; the
+// fracture risk reaches the summary; verify passes with the validation layer on.
+TEST(AppGpu, MetalBarSagsDownWhereHotAndVerifyPasses) {
+    SIMFFD_REQUIRE_VULKAN();
+    auto out = test::temp_dir("metal");
+    ::setenv("SIMFFD_VALIDATION", "1", 0);
+    ASSERT_EQ(test::cli({"run", "metal", "--vertices", "1500", "--frames", "30", "--dt", "0.5", "--width", "160",
+                         "--height", "112", "--export-meshes", "--verify", "-q", "--out", out.string()}),
+              0);
+    const Mesh rest = make_bar(1500);
+    auto frame = [&](int f) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%04d.obj", f);
+        return test::read_obj_positions(out / "meshes" / name);
+    };
+    auto free_end = [](glm::vec3 p) { return p.x > 9.5f; };
+    float last_tip = 0.0f;
+    for (int f : {0, 10, 20, 25, 29}) {
+        const auto world = frame(f);
+        ASSERT_EQ(world.size(), rest.positions.size());
+        const float tip = mean_z_where(world, rest.positions, free_end);
+        EXPECT_LE(tip, last_tip + 1e-4f) << "the bar sprang back, frame " << f;  // plastic
+        last_tip = tip;
+    }
+    const auto world = frame(29);
+    double dz = 0.0;
+    float held = 0.0f;
+    for (std::size_t v = 0; v < world.size(); ++v) {
+        dz += world[v].z - rest.positions[v].z;
+        // Cold and near the wall (the torch runs from 2.5 to 5.5 cm): nearly still.
+        if (rest.positions[v].x < 1.5f) held = std::max(held, glm::length(world[v] - rest.positions[v]));
+    }
+    dz /= double(world.size());
+    EXPECT_LT(dz, -0.1) << "the bar should sag downward";
+    EXPECT_LT(last_tip, -0.5f);
+    EXPECT_LT(held, 0.05f * std::abs(last_tip));
+
+    const json s = read_summary(out);
+    EXPECT_TRUE(s["verify"]["passed"].get<bool>());
+    EXPECT_EQ(s["validation_messages"], 0);
+    EXPECT_LT(s["final"]["mean_lift"].get<double>(), -0.1);
+    EXPECT_LT(s["final"]["tip_angle_deg"].get<double>(), -5.0);
+    ASSERT_TRUE(s["fracture_risk"].is_object());
+    EXPECT_EQ(s["fracture_risk"]["per_cell"].size(), 20u);
+    EXPECT_GT(s["extremes"]["max_risk"].get<double>(), 1.0);  // it yielded somewhere
+    // The cold cells by the held end carry the most moment but kept their strength.
+    EXPECT_LT(s["fracture_risk"]["per_cell"][0].get<double>(), 0.7);
+    EXPECT_EQ(s["inverted_tets"]["max"], 0);
+    EXPECT_EQ(scene_to_json(scene_from_json(s["scene"])), s["scene"]);
+    remove_out(out);
+}
+
 TEST(AppGpu, UserMeshesInEveryFormatLoadAndDeform) {
     SIMFFD_REQUIRE_VULKAN();
     auto dir = test::temp_dir("user_meshes");
