@@ -448,6 +448,57 @@ TEST(Burn, FlameHeatsInWorldSpace) {
     EXPECT_GT(tail_curled, tail_straight + 100.0f);
 }
 
+// Heating only (the metal model): nothing burns, chars or feeds a plume; the torch's hot
+// spot follows its path along the bar, falling off with distance.
+TEST(Burn, HeatingOnlyTorchMovesAlongItsPathAndNothingBurns) {
+    const Mesh bar = make_bar(1500);
+    burn::BurnParams p;
+    p.heating_only = true;
+    p.diffusivity = 0.12f;
+    p.cooling_rate = 0.02f;
+    burn::Ignition torch;
+    torch.point = {2.0f, 0.0f, -0.9f};
+    torch.path_end = {8.0f, 0.0f, -0.9f};
+    torch.travel_time = 8.0f;
+    torch.radius = 0.6f;
+    torch.temperature = 1750.0f;
+    torch.duration = 100.0f;
+    torch.heat_transfer = 1.5f;
+    burn::BurnSim sim(bar.view(), p, torch);
+    auto hottest_x = [&] {
+        std::size_t best = 0;
+        for (std::size_t v = 0; v < bar.positions.size(); ++v)
+            if (sim.temperature()[v] > sim.temperature()[best]) best = v;
+        return bar.positions[best].x;
+    };
+    std::vector<float> peaks;
+    for (int i = 1; i <= 32; ++i) {
+        sim.step(bar.positions, 0.25f);
+        if (i % 8 == 0) peaks.push_back(hottest_x());
+        for (std::size_t v = 0; v < bar.positions.size(); ++v) {
+            ASSERT_EQ(sim.pyrolysis_rate()[v], 0.0f);
+            ASSERT_EQ(sim.fuel()[v], 0.0f);
+            ASSERT_EQ(sim.charred()[v], 0);
+            ASSERT_EQ(sim.burnt_away()[v], 0.0f);
+        }
+        EXPECT_EQ(sim.stats().plume_sources, 0);
+    }
+    // The spot travels with the torch (2 → 8 cm over 8 s), trailing it a little.
+    for (std::size_t i = 1; i < peaks.size(); ++i) EXPECT_GT(peaks[i], peaks[i - 1] + 0.5f) << i;
+    EXPECT_GT(peaks.back(), 6.5f);
+    EXPECT_GT(sim.stats().max_temperature, 900.0f);
+    // The held end, 2 cm behind the path, warms by diffusion only: far less than the spot.
+    const float rise = sim.stats().max_temperature - p.ambient_temperature;
+    for (std::size_t v = 0; v < bar.positions.size(); ++v)
+        if (bar.positions[v].x < 0.2f) EXPECT_LT(sim.temperature()[v] - p.ambient_temperature, 0.25f * rise);
+    // Bad torch paths are errors.
+    torch.travel_time = -1.0f;
+    EXPECT_THROW(burn::BurnSim(bar.view(), p, torch), Error);
+    torch.travel_time = 1.0f;
+    torch.path_end.x = NAN;
+    EXPECT_THROW(burn::BurnSim(bar.view(), p, torch), Error);
+}
+
 TEST(Burn, RejectsBadParametersAndInputs) {
     Mesh m = make_matchstick(500);
     burn::BurnParams p;
