@@ -22,7 +22,7 @@ using namespace simffd::app;
 using nlohmann::json;
 
 TEST(Scene, BuiltinScenesRoundTripThroughJson) {
-    for (const char* name : {"match", "sheet"}) {
+    for (const char* name : {"match", "sheet", "metal"}) {
         Scene s = builtin_scene(name);
         json j = scene_to_json(s);
         Scene back = scene_from_json(json::parse(j.dump()));
@@ -128,7 +128,8 @@ TEST(Scene, EveryWrittenKeyIsReadAndChecked) {
     }
     EXPECT_GT(leaves, 90);
     for (const char* object : {"", "/mesh", "/deformer", "/deformer/frame", "/deformer/match",
-                               "/deformer/sheet", "/deformer/relax", "/burn", "/ignition", "/camera", "/run"}) {
+                               "/deformer/sheet", "/deformer/relax", "/burn", "/ignition", "/camera", "/run",
+                               "/deformer/metal"}) {
         json j = full;
         j[json::json_pointer(std::string(object) + "/no_such_key")] = 1;
         EXPECT_THROW(scene_from_json(j), Error) << object;
