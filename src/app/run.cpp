@@ -250,7 +250,7 @@ void SceneRun::load_inputs() {
     if (scene_.burn.heating_only) {
         ignition.vertices.clear();  // a torch: a world point whose Gaussian reaches the surface
     } else if (scene_.ignition.auto_point) {
-        ignition = burn::auto_ignition(view, scene_.model == Model::match, ignition);
+        ignition = burn::auto_ignition(view, bends_as_chain(scene_.model), ignition);  // a bar: its end
     } else {
         MeshView world_view = view;
         world_view.positions = &world_rest_[0].x;
@@ -301,7 +301,12 @@ void SceneRun::make_devices() {
     if (use_vulkan) gpu_ = std::make_unique<vk::VulkanDeformer>(context_, view, settings_);
     if (!use_vulkan || run_.verify) cpu_ = std::make_unique<CpuDeformer>(view, settings_);
     primary_ = gpu_ ? static_cast<const Deformer*>(gpu_.get()) : cpu_.get();
-    const Anchor held = scene_.model == Model::metal ? settings_.metal.anchor : settings_.match.anchor;
+    Anchor held = settings_.match.anchor;  // the chain's held end; the sheet has none
+    switch (scene_.model) {
+        case Model::match: case Model::sheet: break;
+        case Model::metal: held = settings_.metal.anchor; break;
+        default: throw Error("run: unknown model");
+    }
     metrics_ = std::make_unique<FrameMetrics>(scene_.model, primary_->binding().lattice,
                                               primary_->binding().rest_lattice, settings_.object_to_world,
                                               world_rest_, held == Anchor::end);
