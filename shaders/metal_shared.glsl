@@ -2,10 +2,10 @@
 // by the CPU reference (src/simffd/metal.cpp, C++ with GLM) and shaders/metal_drive.comp,
 // under the rules of simffd_shared.glsl (include that first).
 //
-// A cell's constants (Binding::cell_data, metal_cell_data): (M, W, ĝx, ĝy) — the gravity
+// A cell's constants (Binding::cell_data, metal_cell_data): (M, W, b̂x, b̂y) — the gravity
 // bending moment M (N·m) at the cell's pivot from the weight it carries, the section modulus
 // W (m³) about the bending axis, and the unit direction (in the lattice's e_x, e_y) the part
-// beyond the cell is pulled toward. The material: (σ_0 Pa, T_ref K, T_soft K, f_min).
+// beyond the cell turns toward: the load's ĝ held at one end, −ĝ with both ends held. The material: (σ_0 Pa, T_ref K, T_soft K, f_min).
 #ifndef SIMFFD_METAL_SHARED_GLSL
 #define SIMFFD_METAL_SHARED_GLSL
 
@@ -40,6 +40,16 @@ SIMFFD_FN float simffd_metal_risk(float t, vec4 cell, vec4 material) {
 SIMFFD_FN vec2 simffd_metal_bend_rate(float risk, vec4 cell, float plastic_rate) {
     float excess = min(max(risk - 1.0f, 0.0f), 1.0e6f);
     return (plastic_rate * excess) * vec2(cell.z, cell.w);
+}
+
+// Both ends held (a pin and a roller): the rigid turn about the pin slice's centre o that
+// puts the roller slice's centre back on its support line. d = roller centre − o after the
+// chain, w = the rest direction from o to the roller (unit), dn = the unit load direction
+// (⊥ w; either sign gives the same turn). The rotation vector −α·(w × dn),
+// α = atan(d·dn, d·w): the roller slides along w.
+SIMFFD_FN vec3 simffd_metal_roller_turn(vec3 d, vec3 w, vec3 dn) {
+    float alpha = atan(dot(d, dn), dot(d, w));
+    return -alpha * cross(w, dn);
 }
 
 #endif

@@ -391,6 +391,7 @@ void describe_scene(Io& io, S& s) {
             m.field("max_angle", d.metal.max_angle);
             m.field("meters_per_unit", d.metal.meters_per_unit);
             m.field("anchor", d.metal.anchor);
+            m.field("both_ends", d.metal.both_ends);
         });
     });
     auto& b = s.burn;

@@ -12,6 +12,7 @@
 
 namespace simffd {
 namespace shared {
+using glm::atan;  // GLSL's atan(y, x)
 #include "metal_shared.glsl"
 }  // namespace shared
 
@@ -81,10 +82,33 @@ std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& l, c
     const double h = double(l.cell_size().z) * unit;
     const bool toward_end = p.anchor == Anchor::start;  // the free end is at z1
     const int n = l.cells.z;
+    // Both ends held: supports at z0 and z1, the load at mid-span; the reaction at z0 from
+    // the moments about z1.
+    const double mid = 0.5 * (z0 + z1);
+    double reaction = 0.0;
+    if (p.both_ends) {
+        for (int j = 0; j < n; ++j) {
+            const double a = std::max(j * h, z0), b = std::min((j + 1) * h, z1);
+            if (b > a) reaction += lambda * (b - a) * (z1 - 0.5 * (a + b));
+        }
+        reaction = (reaction + double(p.tip_load) * (z1 - mid)) / (z1 - z0);
+    }
 
     std::vector<glm::vec4> data(static_cast<std::size_t>(n));
     for (int k = 0; k < n; ++k) {
         const double c = (k + 0.5) * h;
+        if (p.both_ends) {  // M(c) = R0·(c − z0) − Σ over the load left of c of m·(c − z_m)
+            double moment = c > z0 ? reaction * (std::min(c, z1) - z0) : 0.0;
+            for (int j = 0; j < n; ++j) {
+                const double a = std::max(j * h, z0), b = std::min({(j + 1) * h, z1, c});
+                if (b > a) moment -= lambda * (b - a) * (c - 0.5 * (a + b));
+            }
+            if (c > mid) moment -= double(p.tip_load) * (std::min(c, z1) - mid);
+            if (c > z1) moment = 0.0;  // beyond the roller (padding): nothing to carry
+            // A sagging moment: the part beyond the cell turns up, against the load.
+            data[std::size_t(k)] = glm::vec4(float(g_perp * std::abs(moment)), float(section), float(-dir.x), float(-dir.y));
+            continue;
+        }
         // Σ m·lever over the mesh's extent between the pivot and the free end, cell by cell.
         double moment = 0.0;
         for (int j = 0; j < n; ++j) {
@@ -99,6 +123,24 @@ std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& l, c
         data[std::size_t(k)] = glm::vec4(float(g_perp * moment), float(section), float(dir.x), float(dir.y));
     }
     return data;
+}
+
+void metal_lattice(const Lattice& l, std::span<const glm::vec2> bend, Anchor anchor, bool both_ends,
+                   glm::vec2 down, std::vector<glm::vec3>& deformed) {
+    match_lattice(l, bend, anchor, deformed);
+    if (!both_ends) return;
+    const int a = anchor_slice(l, anchor), r = a == 0 ? l.cells.z : 0;
+    // Slice centres, summed in vertex order (metal_lattice.comp sums the same way).
+    auto centre = [&](int s) {
+        glm::vec3 c(0.0f);
+        for (int j = 0; j <= l.cells.y; ++j)
+            for (int i = 0; i <= l.cells.x; ++i) c += deformed[l.vertex_index(i, j, s)];
+        return c * (1.0f / float((l.cells.x + 1) * (l.cells.y + 1)));
+    };
+    const glm::vec3 o = centre(a), d = centre(r) - o;  // the chain leaves the anchor slice at rest
+    const glm::vec3 w = (r > a ? 1.0f : -1.0f) * l.frame.z, dn = down.x * l.frame.x + down.y * l.frame.y;
+    const glm::mat3 R = shared::simffd_rotation(shared::simffd_metal_roller_turn(d, w, dn));
+    for (glm::vec3& x : deformed) x = o + R * (x - o);
 }
 
 void metal_cell_temperatures(const Lattice& l, std::span<const glm::vec4> faces, const MetalParams& p,
@@ -138,7 +180,8 @@ void metal_drive(const Binding& b, std::span<const glm::vec4> faces, const Metal
         drive[k] = shared::simffd_metal_bend_rate(risk[k], b.cell_data[k], p.plastic_rate);
 }
 
-// --- The metal as a model (models.hpp): the match's lattice, faces, pins and chain ---
+// --- The metal as a model (models.hpp): the match's lattice, faces, pins and chain (and a
+// roller's turn when both ends are held) ---
 
 const ModelDefinition& match_model_definition();  // models.cpp's registry entry
 
@@ -168,7 +211,8 @@ const ModelDefinition& metal_model_definition() {
         },
         .deform = [](const Binding& b, std::span<const glm::vec2> state, const DeformerSettings& s,
                      std::vector<glm::vec3>& deformed) {
-            match_lattice(b.lattice, state, s.metal.anchor, deformed);
+            const glm::vec2 down = b.cell_data.empty() ? glm::vec2(0.0f) : glm::vec2(b.cell_data[0].z, b.cell_data[0].w);
+            metal_lattice(b.lattice, state, s.metal.anchor, s.metal.both_ends, down, deformed);
         },
     };
     return definition;

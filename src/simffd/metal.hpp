@@ -34,15 +34,21 @@ struct MetalParams {
     float max_angle = 0.3f;                  // rad of plastic bend per cell; 0 = no cap
     float meters_per_unit = 0.01f;           // mesh units → m (the built-in meshes are in cm)
     Anchor anchor = Anchor::start;           // the held end: start or end (middle: Error)
+    // Both ends held: a pin at the anchor end, a roller at the other (simply supported);
+    // tip_load then hangs at mid-span.
+    bool both_ends = false;
 };
 
 // Throws simffd::Error for a parameter out of range; the message names it.
 SIMFFD_API void validate_metal_params(const MetalParams& params);
 
-// Per cell (M, W, ĝx, ĝy) from the rest mesh and lattice (metal_shared.glsl): the mesh's
+// Per cell (M, W, b̂x, b̂y) from the rest mesh and lattice (metal_shared.glsl), b̂ the way the
+// part beyond the cell turns: ĝ held at one end (a hogging moment), −ĝ with both ends held
+// (sagging: the far part turns up, the roller's turn brings it down onto its support). The mesh's
 // volume V (divergence theorem) spread uniformly over its extent along e_z (λ = ρ·V/L kg/m),
 // plus tip_load at the free end of that extent; M at cell k's pivot = |g⊥|·Σ m·(lever arm)
-// over everything between the pivot and the free end; W = b_x·b_y·(|ĝx|·b_x + |ĝy|·b_y)/6
+// over everything between the pivot and the free end (both_ends: the moment of a beam on
+// supports at both ends of the extent, from the reactions, tip_load at mid-span); W = b_x·b_y·(|ĝx|·b_x + |ĝy|·b_y)/6
 // with b the mesh's cross-section extents (b_x·b_y²/6 for a load along e_y). Throws
 // simffd::Error for a mesh that encloses no volume or has no cross-section.
 SIMFFD_API std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& lattice,
@@ -54,6 +60,13 @@ SIMFFD_API void metal_cell_temperatures(const Lattice& lattice, std::span<const 
                                         const MetalParams& params, std::vector<float>& temperature);
 SIMFFD_API void metal_risk(const Binding& binding, std::span<const glm::vec4> face_values,
                            const MetalParams& params, std::vector<float>& risk);
+
+// The deformed lattice: the match's chain of per-cell bends from the anchor slice
+// (match_lattice); with both_ends, then turned rigidly about the anchor slice's centre so the
+// far end's centre is back on its support line (simffd_metal_roller_turn). `down` is ±the
+// unit load direction in (e_x, e_y), cell_data's (b̂x, b̂y) (the turn's sign does not depend on it).
+SIMFFD_API void metal_lattice(const Lattice& lattice, std::span<const glm::vec2> bend, Anchor anchor,
+                              bool both_ends, glm::vec2 down, std::vector<glm::vec3>& deformed);
 
 // Per cell plastic bend rate (dθx/dt, dθy/dt) = plastic_rate·max(0, r − 1)·ĝ (StageData::drive).
 SIMFFD_API void metal_drive(const Binding& binding, std::span<const glm::vec4> face_values,

@@ -15,6 +15,7 @@
 #include "test_util.hpp"
 
 namespace simffd::shared {
+using glm::atan;  // GLSL's atan(y, x)
 #include "metal_shared.glsl"
 }  // namespace simffd::shared
 
@@ -90,6 +91,25 @@ TEST(Metal, CantileverMomentsMatchTheAnalyticSum) {
         for (int k = 1; k < p.cells; ++k)
             EXPECT_EQ(anchor == Anchor::start, cells[k].x < cells[k - 1].x) << k;
     }
+}
+
+TEST(Metal, BothEndsHeldMomentsMatchTheSimplySupportedBeam) {
+    const Mesh bar = make_bar(1500);
+    MetalParams p;
+    p.both_ends = true;
+    p.tip_load = 0.7f;  // at mid-span
+    const Lattice l = fit_match_lattice(bar.view(), p.cells, 0.0f);
+    const std::vector<glm::vec4> cells = metal_cell_data(bar.view(), l, p);
+    const double L = 0.1, w = kG * 7850.0 * 1e-4, P = kG * 0.7;
+    for (int k = 0; k < p.cells; ++k) {
+        const double z = 0.01 * double(l.cell_center(0, 0, k).x);
+        const double expected = w * z * (L - z) / 2.0 + P * std::min(z, L - z) / 2.0;
+        EXPECT_NEAR(cells[k].x, expected, 1e-4 * expected) << "cell " << k;
+        EXPECT_NEAR(cells[k].w, 1.0f, 1e-6f);  // sagging: the far part turns up (−ĝ = +e_y)
+    }
+    // Symmetric, largest at mid-span.
+    EXPECT_NEAR(cells[0].x, cells[p.cells - 1].x, 1e-4f * cells[0].x);
+    EXPECT_GT(cells[p.cells / 2].x, 5.0f * cells[0].x);
 }
 
 TEST(Metal, GravityAlongTheBarGivesNoMoment) {
@@ -169,6 +189,39 @@ TEST(Metal, SagsWhereHotAndOnlyThere) {
     EXPECT_LT(held, 0.02f * std::abs(run.mean_dz(8.0f))) << held << " " << run.mean_dz(8.0f);
     EXPECT_LT(run.mean_dz(8.0f), -0.5f);  // the far end falls furthest
     EXPECT_LT(run.mean_dz(8.0f), run.mean_dz());
+}
+
+// Pin at x = 0, roller at x = 10: the middle sags, both end centres stay at their supports'
+// height, the roller slides toward the pin (the sagging bar is shorter end to end).
+TEST(Metal, BothEndsHeldSagsInTheMiddleAndStaysOnItsSupports) {
+    BarRun run;
+    run.settings.metal.both_ends = true;
+    run.settings.metal.tip_load = 6.0f;
+    run.start();
+    for (int i = 0; i < 16; ++i) run.step(hot_spot(5.0f));
+    const Lattice& l = run.deformer->binding().lattice;
+    const StageData& s = run.deformer->stages();
+    auto centre = [&](const std::vector<glm::vec3>& p, int slice) {
+        glm::vec3 c(0.0f);
+        for (int j = 0; j < 2; ++j)
+            for (int i = 0; i < 2; ++i) c += p[l.vertex_index(i, j, slice)];
+        return 0.25f * c;
+    };
+    const std::vector<glm::vec3>& rest = run.deformer->binding().rest_lattice;
+    const int n = l.cells.z;
+    EXPECT_LT(glm::length(centre(s.lattice_deformed, 0) - centre(rest, 0)), 1e-5f);
+    EXPECT_NEAR(centre(s.lattice_deformed, n).z, centre(rest, n).z, 1e-4f);   // on its roller
+    EXPECT_NEAR(centre(s.lattice_deformed, n).y, centre(rest, n).y, 1e-4f);
+    EXPECT_LT(centre(s.lattice_deformed, n).x, centre(rest, n).x - 1e-3f);    // slid inward
+    const float middle = centre(s.lattice_deformed, n / 2).z - centre(rest, n / 2).z;
+    EXPECT_LT(middle, -0.1f);
+    // The lowest point is near the middle, and the vertices near the supports barely drop.
+    EXPECT_LT(run.mean_dz(4.0f) - run.mean_dz(8.5f), 0.0f);
+    for (std::size_t v = 0; v < run.mesh.positions.size(); ++v) {
+        if (run.mesh.positions[v].x < 0.3f || run.mesh.positions[v].x > 9.7f) {
+            EXPECT_GT(s.positions[v].z - run.mesh.positions[v].z, 0.2f * middle) << v;
+        }
+    }
 }
 
 TEST(Metal, BendsMoreWithHigherDensity) {

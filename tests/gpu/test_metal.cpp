@@ -15,21 +15,24 @@
 namespace simffd::gpu_test {
 namespace {
 
-// A torch's spot 3 cm from the held end, about −1..3 (burn_fields: 560 K + 150 K·side + ...).
-auto torch_side(Anchor held) {
-    const float x0 = held == Anchor::start ? 3.0f : 7.0f;
+// A torch's spot 3 cm from the held end (mid-span with both ends held), about −1..3
+// (burn_fields: 560 K + 150 K·side + ...).
+auto torch_side(Anchor held, bool both_ends) {
+    const float x0 = both_ends ? 5.0f : held == Anchor::start ? 3.0f : 7.0f;
     return [x0](glm::vec3 p) { return 4.0f * std::exp(-0.5f * (p.x - x0) * (p.x - x0)) - 1.0f; };
 }
 
 class MetalParity : public GpuTest {};
 
-void run_metal_parity(const std::shared_ptr<vk::Context>& ctx, NormalMode normals, Anchor anchor) {
+void run_metal_parity(const std::shared_ptr<vk::Context>& ctx, NormalMode normals, Anchor anchor,
+                      bool both_ends = false) {
     const Mesh mesh = make_bar(1500);
     DeformerSettings s;
     s.model = Model::metal;
     s.normals = normals;
     s.metal.anchor = anchor;
-    s.metal.tip_load = 3.0f;
+    s.metal.both_ends = both_ends;
+    s.metal.tip_load = both_ends ? 8.0f : 3.0f;
     s.metal.softening_temperature = 1000.0f;  // burn_fields peaks near 1100 K by the last step
     s.metal.plastic_rate = 0.2f;
     s.relax.tau = 0.01f;  // small, so relaxation has springs to act on
@@ -49,7 +52,7 @@ void run_metal_parity(const std::shared_ptr<vk::Context>& ctx, NormalMode normal
     StageData g;
     for (int step = 0; step < steps; ++step) {
         SCOPED_TRACE("step " + std::to_string(step));
-        const Fields f = burn_fields(mesh.positions, torch_side(anchor), step, 99u);
+        const Fields f = burn_fields(mesh.positions, torch_side(anchor, both_ends), step, 99u);
         cpu.step(f.view(), dt);
         gpu.step(f.view(), dt);
         gpu.read_stages(g);
@@ -81,7 +84,8 @@ void run_metal_parity(const std::shared_ptr<vk::Context>& ctx, NormalMode normal
             max_risk = std::max(max_risk, risk_cpu[c]);
         }
         std::vector<glm::vec3> deformed, relaxed = g.lattice_deformed;
-        match_lattice(b.lattice, g.state, anchor, deformed);
+        metal_lattice(b.lattice, g.state, anchor, both_ends, glm::vec2(b.cell_data[0].z, b.cell_data[0].w),
+                      deformed);
         expect_close("deformed lattice", g.lattice_deformed, deformed, 1e-5f * size);
         relax(b.springs, b.pinned, relaxed, s.relax);
         expect_close("relaxed lattice", g.lattice_relaxed, relaxed, 1e-5f * size);
@@ -120,6 +124,14 @@ TEST_F(MetalParity, StageByStageHeldAtStart) {
 
 TEST_F(MetalParity, StageByStageHeldAtEndTetNormals) {
     run_metal_parity(ctx_, NormalMode::tet, Anchor::end);
+}
+
+TEST_F(MetalParity, StageByStageBothEndsHeld) {
+    run_metal_parity(ctx_, NormalMode::smooth, Anchor::start, true);
+}
+
+TEST_F(MetalParity, StageByStageBothEndsHeldPinAtTheEnd) {
+    run_metal_parity(ctx_, NormalMode::tet, Anchor::end, true);
 }
 
 // The drive kernel's guards: cold fields never bend, on the GPU too.

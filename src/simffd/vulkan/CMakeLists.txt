@@ -43,4 +43,5 @@ simffd_embed_spirv(simffd_vulkan
         ${SIMFFD_SHADER_DIR}/map_forward.comp
         ${SIMFFD_SHADER_DIR}/map_inverse.comp
         ${SIMFFD_SHADER_DIR}/metal_drive.comp
+        ${SIMFFD_SHADER_DIR}/metal_lattice.comp
     INCLUDE_DIRS ${SIMFFD_SHADER_DIR})

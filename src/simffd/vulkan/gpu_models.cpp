@@ -8,6 +8,7 @@
 #include "drive_spv.h"
 #include "match_lattice_spv.h"
 #include "metal_drive_spv.h"
+#include "metal_lattice_spv.h"
 #include "sheet_lattice_spv.h"
 
 namespace simffd::vk::detail {
@@ -67,21 +68,25 @@ const GpuModel kLattice{
     },
 };
 
-// The metal: its own drive (metal_drive.comp, the material in `drive`), the match's chain.
+// The metal: its own drive (metal_drive.comp, the material in `drive`) and lattice kernel
+// (the match's chain, and a roller's turn when both ends are held).
 const GpuModel kMetal{
     .model = Model::metal,
     .drive_spirv = ::simffd_spv_metal_drive,
     .drive_kernel_name = "metal_drive",
-    .lattice_spirv = ::simffd_spv_match_lattice,
-    .lattice_kernel_name = "match_lattice",
+    .lattice_spirv = ::simffd_spv_metal_lattice,
+    .lattice_kernel_name = "metal_lattice",
     .uses_spring_kernel = never,
     .pack = [](const Binding& b, const DeformerSettings& s, gpu::GpuParams& p) {
         const MetalParams& m = s.metal;
+        const glm::vec2 down = b.cell_data.empty() ? glm::vec2(0.0f) : glm::vec2(b.cell_data[0].z, b.cell_data[0].w);
+        const int anchor = anchor_slice(b.lattice, m.anchor);
         p.drive = {m.yield_strength, m.reference_temperature, m.softening_temperature,
                    m.min_yield_fraction};
         p.accumulate = {m.max_angle, 0.0f, 0.0f, 0.0f};
-        p.model_params[0] = {m.plastic_rate, m.reference_temperature, 0.0f, 0.0f};
-        p.model_layout = {anchor_slice(b.lattice, m.anchor), 2, 0, 0};
+        p.model_params[0] = {m.plastic_rate, m.reference_temperature, down.x, down.y};
+        // x: the anchor (pin) slice, y: the roller slice, w: both ends held.
+        p.model_layout = {anchor, anchor == 0 ? b.lattice.cells.z : 0, 0, m.both_ends ? 1 : 0};
     },
 };
 
