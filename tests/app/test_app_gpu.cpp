@@ -177,6 +177,34 @@ TEST(AppGpu, MetalBarSagsDownWhereHotAndVerifyPasses) {
     remove_out(out);
 }
 
+// Both ends held (pin and roller), from a scene file: the middle sags, the ends stay up.
+TEST(AppGpu, MetalBarHeldAtBothEndsSagsInTheMiddle) {
+    SIMFFD_REQUIRE_VULKAN();
+    auto out = test::temp_dir("metal_both");
+    const fs::path scene = out.parent_path() / (out.filename().string() + ".json");
+    std::ofstream(scene) << R"({"model": "metal", "deformer": {"metal": {"both_ends": true, "tip_load": 8}},
+        "ignition": {"point": [3.5, 0, -0.9], "path_end": [6.5, 0, -0.9]}})";
+    ASSERT_EQ(test::cli({"run", scene.string(), "--vertices", "1500", "--frames", "30", "--dt", "0.5",
+                         "--no-render", "--export-meshes", "--verify", "-q", "--out", out.string()}),
+              0);
+    const Mesh rest = make_bar(1500);
+    const auto world = test::read_obj_positions(out / "meshes" / "frame_0029.obj");
+    ASSERT_EQ(world.size(), rest.positions.size());
+    auto near_support = [](glm::vec3 p) { return p.x < 0.3f || p.x > 9.7f; };
+    auto middle = [](glm::vec3 p) { return std::abs(p.x - 5.0f) < 0.5f; };
+    const float sag = mean_z_where(world, rest.positions, middle) - mean_z_where(rest.positions, rest.positions, middle);
+    const float ends = mean_z_where(world, rest.positions, near_support) -
+                       mean_z_where(rest.positions, rest.positions, near_support);
+    EXPECT_LT(sag, -0.3f);
+    EXPECT_GT(ends, 0.15f * sag);
+    const json s = read_summary(out);
+    EXPECT_TRUE(s["verify"]["passed"].get<bool>());
+    EXPECT_LT(s["final"]["max_lift"].get<double>(), 1e-3);  // nothing rises
+    EXPECT_EQ(s["inverted_tets"]["max"], 0);
+    remove_out(out);
+    fs::remove(scene);
+}
+
 TEST(AppGpu, UserMeshesInEveryFormatLoadAndDeform) {
     SIMFFD_REQUIRE_VULKAN();
     auto dir = test::temp_dir("user_meshes");
