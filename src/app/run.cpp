@@ -17,10 +17,10 @@
 #include <simffd/vulkan.hpp>
 
 #include "frame_metrics.hpp"
-#include "metal_view.hpp"
 #include "gltf_export.hpp"
 #include "image.hpp"
 #include "mesh_io.hpp"
+#include "metal_view.hpp"
 #include "output_dir.hpp"
 #include "plots.hpp"
 #include "renderer.hpp"
@@ -127,12 +127,14 @@ StageErrors compare_stages(const StageData& g, const StageData& c) {
 
 Mesh scene_mesh(const Scene& s) {
     const std::size_t n = s.mesh.target_vertices;
-    if (s.mesh.file.empty()) switch (s.model) {
+    if (s.mesh.file.empty()) {
+        switch (s.model) {
             case Model::match: return make_matchstick(n);
             case Model::sheet: return make_sheet(n);
             case Model::metal: return make_bar(n);
             default: throw Error("no built-in mesh for this model");
         }
+    }
     Mesh mesh = load_mesh(s.mesh.file, import_limits_from_environment());
     if (s.mesh.normalize) {
         switch (s.model) {  // the size and place of the model's built-in mesh
@@ -245,7 +247,8 @@ void SceneRun::load_inputs() {
     world_ = world_rest_;
 
     // The igniter sits on the mesh: the whole free end of a match, the sheet's corner, or the
-    // given world point snapped onto the surface (a point in empty space lights nothing).
+    // given world point snapped onto the surface (a point in empty space lights nothing);
+    // heating only, it is a torch at its world point (burn.hpp).
     burn::Ignition ignition = scene_.ignition.ignition;
     if (scene_.burn.heating_only) {
         ignition.vertices.clear();  // a torch: a world point whose Gaussian reaches the surface

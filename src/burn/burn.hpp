@@ -89,7 +89,8 @@ struct BurnParams {
     int threads = 0;                      // 0 = hardware concurrency; results do not depend on it
     // Heating only (the metal model, docs/design.md §11): no fuel, so no pyrolysis, char,
     // combustion heat or flame plume; the Ignition is a torch whose weight falls off as a
-    // Gaussian, exp(−d²/(2·radius²)) out to 3·radius; diffusion and cooling as above.
+    // Gaussian, exp(−d²/(2·radius²)) out to 3·radius (none beyond: no nearest-vertex
+    // fallback); diffusion and cooling as above.
     bool heating_only = false;
 };
 

@@ -52,7 +52,8 @@ void BurnSim::compute_exposure(std::span<const glm::vec3> world) {
             any |= d < reach;
             if (d < nearest_d) nearest_d = d, nearest = n;
         }
-        if (!any && node_count_ > 0) igniter_[nearest] = 1.0f;
+        // A flame next to the surface still lights it; a torch out of reach heats nothing.
+        if (!any && node_count_ > 0 && !p.heating_only) igniter_[nearest] = 1.0f;
     }
     if (p.heating_only) {  // nothing burns: no plume to sum
         std::fill(exposure_.begin(), exposure_.end(), 0.0f);
