@@ -42,7 +42,7 @@ void validate_metal_params(const MetalParams& p) {
     if (!(std::isfinite(p.max_angle) && p.max_angle >= 0.0f))
         throw Error("metal: max_angle must be >= 0 (0 = no cap)");
     if (p.anchor != Anchor::start && p.anchor != Anchor::end)
-        throw Error("metal: anchor must be start or end (the held end; both ends held is not built)");
+        throw Error("metal: anchor must be start or end (the held end; with both_ends, the pin)");
 }
 
 std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& l, const MetalParams& p) {

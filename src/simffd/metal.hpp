@@ -33,7 +33,7 @@ struct MetalParams {
     float plastic_rate = 0.02f;              // rad/s of bend per unit of (risk − 1)
     float max_angle = 0.3f;                  // rad of plastic bend per cell; 0 = no cap
     float meters_per_unit = 0.01f;           // mesh units → m (the built-in meshes are in cm)
-    Anchor anchor = Anchor::start;           // the held end: start or end (middle: Error)
+    Anchor anchor = Anchor::start;           // the held end (the pin with both_ends): start or end
     // Both ends held: a pin at the anchor end, a roller at the other (simply supported);
     // tip_load then hangs at mid-span.
     bool both_ends = false;
