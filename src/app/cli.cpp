@@ -82,7 +82,7 @@ int run_cli(int argc, char** argv) {
     const CLI::Validator finite_positive = number_in(0.0, 3.4e38, "(0, 3.4e38]");
     const CLI::Validator not_empty(
         [](std::string& text) -> std::string { return text.empty() ? "must not be empty" : ""; }, "");
-    CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, highlight, SCENE.json, or --mesh FILE");
+    CLI::App* run = app.add_subcommand("run", "Run a scene: match, sheet, highlight, metal, SCENE.json, or --mesh FILE");
     std::string target, mesh_file, model, backend, field;
     std::optional<std::string> out;
     std::optional<int> frames, width, height, substeps, contact_columns, contact_frames;
@@ -91,9 +91,9 @@ int run_cli(int argc, char** argv) {
     std::optional<std::size_t> vertices;
     std::vector<float> ignite;
     bool verify = false, export_meshes = false, no_render = false, quiet = false;
-    run->add_option("scene", target, "match | sheet | highlight | path to a scene .json");
+    run->add_option("scene", target, "match | sheet | highlight | metal | path to a scene .json");
     run->add_option("--mesh", mesh_file, "Mesh file to burn (OBJ, PLY, STL, OFF, glTF, ...)")->check(not_empty);
-    run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet", "highlight"}));
+    run->add_option("--model", model, "Deformation model for --mesh")->check(CLI::IsMember({"match", "sheet", "highlight", "metal"}));
     run->add_option("--field", field, "The highlight model's field: height | curvature | FILE (one float per vertex)")
         ->check(not_empty);
     run->add_option("--frames", frames, "Frames to simulate and render")->check(integer_in(1, 100000));
@@ -111,7 +111,7 @@ int run_cli(int argc, char** argv) {
     run->add_flag("--no-render", no_render, "No PNG frames or contact sheet (no Vulkan needed with --backend cpu)");
     run->add_option("--width", width, "Image width in pixels")->check(integer_in(16, 8192));
     run->add_option("--height", height, "Image height in pixels")->check(integer_in(16, 8192));
-    run->add_option("--ignite", ignite, "Light the object at world point X,Y,Z (snapped onto the surface)")
+    run->add_option("--ignite", ignite, "Light the object at world point X,Y,Z (snapped onto the surface; metal: a fixed torch there)")
         ->expected(3)->delimiter(',');
     run->add_option("--seed", seed, "Seed of the fuel variation and the sheet's random fold axes")
         ->check(integer_in(0, 4294967295LL));
@@ -124,9 +124,9 @@ int run_cli(int argc, char** argv) {
     // ---- scene ----
     CLI::App* scene_cmd = app.add_subcommand("scene", "Print a built-in scene as JSON (a starting point for SCENE.json)");
     std::string scene_name;
-    scene_cmd->add_option("name", scene_name, "match | sheet | highlight")
+    scene_cmd->add_option("name", scene_name, "match | sheet | highlight | metal")
         ->required()
-        ->check(CLI::IsMember({"match", "sheet", "highlight"}));
+        ->check(CLI::IsMember({"match", "sheet", "highlight", "metal"}));
 
     try {
         app.parse(argc, argv);
@@ -146,7 +146,7 @@ int run_cli(int argc, char** argv) {
         if (!model.empty() && mesh_file.empty())
             throw UsageError("--model applies to --mesh only (the scene's model is its \"model\" key)");
         Scene scene;
-        const auto builtin = [](const std::string& t) { return t == "match" || t == "sheet" || t == "highlight"; };
+        const auto builtin = [](const std::string& t) { return t == "match" || t == "sheet" || t == "highlight" || t == "metal"; };
         if (!mesh_file.empty()) {
             std::string m = !model.empty() ? model : (target.empty() ? "match" : target);
             if (!target.empty() && !builtin(target))
@@ -166,7 +166,7 @@ int run_cli(int argc, char** argv) {
         } else if (!target.empty()) {
             scene = load_scene_file(target);
         } else {
-            throw Error("nothing to run: give match, sheet, highlight, a scene .json, or --mesh FILE (see simffd run --help)");
+            throw Error("nothing to run: give match, sheet, highlight, metal, a scene .json, or --mesh FILE (see simffd run --help)");
         }
 
         RunSettings& r = scene.run;
@@ -185,6 +185,7 @@ int run_cli(int argc, char** argv) {
         if (!ignite.empty()) {
             scene.ignition.auto_point = false;
             scene.ignition.ignition.point = {ignite[0], ignite[1], ignite[2]};
+            scene.ignition.ignition.travel_time = 0.0f;  // a torch held there
         }
         if (vertices) scene.mesh.target_vertices = *vertices;
         if (contact_columns) r.contact_columns = *contact_columns;

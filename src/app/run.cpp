@@ -22,6 +22,7 @@
 #include "highlight_field.hpp"
 #include "image.hpp"
 #include "mesh_io.hpp"
+#include "metal_view.hpp"
 #include "output_dir.hpp"
 #include "plots.hpp"
 #include "renderer.hpp"
@@ -148,6 +149,10 @@ Mesh scene_mesh(const Scene& s) {
             if (builtin) return make_highlight_mesh(s.mesh.target_vertices);
             fit(4.0f, {0.0f, 0.0f, 2.0f});
             return mesh;
+        case Model::metal:
+            if (builtin) return make_bar(s.mesh.target_vertices);
+            fit(10.0f, {5.0f, 0.0f, 0.0f});
+            return mesh;
         default:
             throw Error(std::string("no scene mesh for the ") + model_definition(s.model).name + " model");
     }
@@ -206,6 +211,7 @@ private:
     std::unique_ptr<CpuDeformer> cpu_;
     const Deformer* primary_ = nullptr;
     std::unique_ptr<FrameMetrics> metrics_;
+    std::unique_ptr<MetalView> metal_;  // Model::metal: fracture risk and colours
     std::unique_ptr<Renderer> renderer_;
     StageData gpu_stages_;
 
@@ -263,10 +269,13 @@ void SceneRun::load_inputs() {
         return;
     }
     // The igniter sits on the mesh: the whole free end of a match, the sheet's corner, or the
-    // given world point snapped onto the surface (a point in empty space lights nothing).
+    // given world point snapped onto the surface (a point in empty space lights nothing);
+    // heating only, it is a torch at its world point (burn.hpp).
     burn::Ignition ignition = scene_.ignition.ignition;
-    if (scene_.ignition.auto_point) {
-        ignition = burn::auto_ignition(view, scene_.model == Model::match, ignition);
+    if (scene_.burn.heating_only) {
+        ignition.vertices.clear();  // a torch: a world point whose Gaussian reaches the surface
+    } else if (scene_.ignition.auto_point) {
+        ignition = burn::auto_ignition(view, bends_as_chain(scene_.model), ignition);  // a bar: its end
     } else {
         MeshView world_view = view;
         world_view.positions = &world_rest_[0].x;
@@ -286,7 +295,9 @@ void SceneRun::load_inputs() {
     for (auto& p : mesh_.positions) rb.add(p);
     const bool builtin_match = scene_.model == Model::match && scene_.mesh.file.empty();
     for (std::size_t v = 0; v < nv_; ++v) {
-        if (scene_.model == Model::sheet)
+        if (scene_.model == Model::metal)
+            base_[v] = {0.56f, 0.58f, 0.62f};  // colours come from MetalView
+        else if (scene_.model == Model::sheet)
             base_[v] = {0.93f, 0.91f, 0.85f};
         else if (builtin_match && mesh_.positions[v].x > rb.lo.x + 0.88f * (rb.hi.x - rb.lo.x))
             base_[v] = {0.55f, 0.09f, 0.07f};
@@ -313,9 +324,17 @@ void SceneRun::make_devices() {
     if (use_vulkan) gpu_ = std::make_unique<vk::VulkanDeformer>(context_, view, settings_);
     if (!use_vulkan || run_.verify) cpu_ = std::make_unique<CpuDeformer>(view, settings_);
     primary_ = gpu_ ? static_cast<const Deformer*>(gpu_.get()) : cpu_.get();
+    Anchor held = settings_.match.anchor;  // the chain's held end; the sheet has none
+    switch (scene_.model) {
+        case Model::match: case Model::sheet: case Model::highlight: break;
+        case Model::metal: held = settings_.metal.anchor; break;
+        default: throw Error("run: unknown model");
+    }
     metrics_ = std::make_unique<FrameMetrics>(scene_.model, primary_->binding().lattice,
                                               primary_->binding().rest_lattice, settings_.object_to_world,
-                                              world_rest_, settings_.match.anchor == Anchor::end);
+                                              world_rest_, held == Anchor::end);
+    if (scene_.model == Model::metal)
+        metal_ = std::make_unique<MetalView>(primary_->binding(), mesh_.positions, settings_.metal);
 
     // The camera's azimuth is measured from the mesh's main axis (FrameMetrics::heading_deg),
     // so the match's bending plane faces the camera however the mesh lies.
@@ -420,9 +439,15 @@ void SceneRun::step_frame() {
     if (sim_) {
         std::copy(sim_->burnt_away().begin(), sim_->burnt_away().end(), burnt_.begin());
         const burn::BurnSim& sim = *sim_;
-        for (std::size_t i = 0; i < nv_; ++i)
-            colors_[i] = burn_color(base_[i], sim.temperature()[i], sim.fuel()[i], scene_.burn.initial_fuel,
-                                    sim.charred()[i] != 0, sim.pyrolysis_rate()[i]);
+        if (metal_) {
+            metal_->update((gpu_ ? gpu_stages_ : cpu_->stages()).face_values);
+            metal_->colors(sim.temperature(), colors_);
+        } else {
+            for (std::size_t i = 0; i < nv_; ++i)
+                colors_[i] = burn_color(base_[i], sim.temperature()[i], sim.fuel()[i],
+                                        scene_.burn.initial_fuel, sim.charred()[i] != 0,
+                                        sim.pyrolysis_rate()[i]);
+        }
     }
     if (!renderer_) return;
     auto t = Clock::now();
@@ -451,6 +476,7 @@ void SceneRun::record_frame(int f) {
         rec.charred_fraction = sim_->stats().charred_fraction;
     }
     metrics_->measure(world_, st.lattice_relaxed, rec);
+    if (metal_) rec.max_risk = metal_->max_risk();
     result_.frames.push_back(rec);
 
     if (renderer_) {
@@ -512,7 +538,7 @@ RunResult SceneRun::finish() {
         timers_.animation += ms_since(t);
     }
     write_file_atomic((out_ / "per_frame.csv").string(), per_frame_csv(result_.frames));
-    write_file_atomic((out_ / "plots.gp").string(), gnuplot_script(scene_.model == Model::match));
+    write_file_atomic((out_ / "plots.gp").string(), gnuplot_script(bends_as_chain(scene_.model)));
     written("per_frame.csv");
     {
         auto t = Clock::now();
@@ -539,6 +565,7 @@ RunResult SceneRun::finish() {
     totals_.lattice_vertices = primary_->binding().lattice.vertex_count();
     totals_.simulated_seconds = sim_ ? sim_->time() : time_;
     totals_.ignited = sim_ && sim_->ever_ignited();
+    if (metal_) totals_.cell_risk = metal_->risk();
     if (field_) {
         const StageData& st = gpu_ ? gpu_stages_ : cpu_->stages();
         totals_.highlight = highlight_report(*field_, primary_->binding().lattice,

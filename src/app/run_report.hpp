@@ -36,6 +36,7 @@ struct RunTotals {
     nlohmann::json outputs = nlohmann::json::object();  // per output file: written / note
     std::vector<std::string> notes;   // optional outputs not made, and why
     nlohmann::json highlight;         // Model::highlight: highlight_report(); null otherwise
+    std::vector<float> cell_risk;     // metal: the fracture risk per cell at the end
 };
 
 nlohmann::json make_summary(const Scene& scene, const RunResult& result, const RunTotals& totals);

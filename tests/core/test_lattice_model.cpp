@@ -134,7 +134,7 @@ TEST(Models, UnknownModelIsAnErrorEverywhere) {
     EXPECT_THROW(proxy_face_count(l, static_cast<Model>(1000)), Error);
     EXPECT_THROW(bin_triangles(mesh.view(), l, static_cast<Model>(1000)), Error);
     // Every registered model is found under its own value.
-    for (Model m : {Model::match, Model::sheet, Model::lattice}) EXPECT_EQ(model_definition(m).model, m);
+    for (Model m : {Model::match, Model::sheet, Model::lattice, Model::metal}) EXPECT_EQ(model_definition(m).model, m);
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 #include "highlight_drive_spv.h"
 #include "highlight_lattice_spv.h"
 #include "match_lattice_spv.h"
+#include "metal_drive_spv.h"
+#include "metal_lattice_spv.h"
 #include "sheet_lattice_spv.h"
 
 namespace simffd::vk::detail {
@@ -87,11 +89,33 @@ const GpuModel kHighlight{
     },
 };
 
+// The metal: its own drive (metal_drive.comp, the material in `drive`) and lattice kernel
+// (the match's chain, and a roller's turn when both ends are held).
+const GpuModel kMetal{
+    .model = Model::metal,
+    .drive_spirv = ::simffd_spv_metal_drive,
+    .drive_kernel_name = "metal_drive",
+    .lattice_spirv = ::simffd_spv_metal_lattice,
+    .lattice_kernel_name = "metal_lattice",
+    .uses_spring_kernel = never,
+    .pack = [](const Binding& b, const DeformerSettings& s, gpu::GpuParams& p) {
+        const MetalParams& m = s.metal;
+        const glm::vec2 down = b.cell_data.empty() ? glm::vec2(0.0f) : glm::vec2(b.cell_data[0].z, b.cell_data[0].w);
+        const int anchor = anchor_slice(b.lattice, m.anchor);
+        p.drive = {m.yield_strength, m.reference_temperature, m.softening_temperature,
+                   m.min_yield_fraction};
+        p.accumulate = {m.max_angle, 0.0f, 0.0f, 0.0f};
+        p.model_params[0] = {m.plastic_rate, m.reference_temperature, down.x, down.y};
+        // x: the anchor (pin) slice, y: the roller slice, w: both ends held.
+        p.model_layout = {anchor, anchor == 0 ? b.lattice.cells.z : 0, 0, m.both_ends ? 1 : 0};
+    },
+};
+
 }  // namespace
 
 const GpuModel& gpu_model(Model model) {
     // The one registry: one line per model, in enum order.
-    static const GpuModel* const registry[] = {&kMatch, &kSheet, &kLattice, &kHighlight};
+    static const GpuModel* const registry[] = {&kMatch, &kSheet, &kLattice, &kHighlight, &kMetal};
     const auto index = static_cast<std::size_t>(model);
     if (index >= std::size(registry) || registry[index]->model != model)
         throw Error("VulkanDeformer: unknown model " + std::to_string(static_cast<int>(model)));
