@@ -52,6 +52,8 @@ add_library(simffd_app_lib STATIC
     renderer.cpp renderer.hpp
     run.cpp run.hpp
     run_report.cpp run_report.hpp
+    stage_errors.cpp stage_errors.hpp
+    colors.cpp colors.hpp
     metal_view.cpp metal_view.hpp
     ${SIMFFD_APP_SPIRV_HEADERS})
 target_include_directories(simffd_app_lib

@@ -5,36 +5,24 @@
 
 #include <simffd/metal.hpp>
 
+#include "colors.hpp"
+
 namespace simffd::app {
-
-namespace {
-
-std::uint32_t pack_rgb(glm::vec3 c) {
-    glm::uvec3 u = glm::uvec3(glm::clamp(c, 0.0f, 1.0f) * 255.0f + 0.5f);
-    return u.x | (u.y << 8) | (u.z << 16) | 0xff000000u;
-}
-
-float ramp(float a, float b, float x) {
-    const float t = std::clamp((x - a) / (b - a), 0.0f, 1.0f);
-    return t * t * (3.0f - 2.0f * t);
-}
-
-}  // namespace
 
 VertexColor metal_color(float t, float risk) {
     // Steel grey, darkening with the oxide of a hot surface.
     const glm::vec3 grey(0.56f, 0.58f, 0.62f), oxide(0.22f, 0.2f, 0.2f);
-    glm::vec3 albedo = glm::mix(grey, oxide, 0.6f * ramp(500.0f, 900.0f, t));
+    glm::vec3 albedo = glm::mix(grey, oxide, 0.6f * ease(500.0f, 900.0f, t));
     // Risk: blue from 0.7 to 1 (near yield), magenta beyond (bending plastically).
     const glm::vec3 near_yield(0.15f, 0.35f, 1.0f), yielding(0.95f, 0.15f, 0.85f);
-    const glm::vec3 risk_color = glm::mix(near_yield, yielding, ramp(1.0f, 1.3f, risk));
-    albedo = glm::mix(albedo, risk_color, 0.85f * ramp(0.7f, 1.0f, risk));
+    const glm::vec3 risk_color = glm::mix(near_yield, yielding, ease(1.0f, 1.3f, risk));
+    albedo = glm::mix(albedo, risk_color, 0.85f * ease(0.7f, 1.0f, risk));
     // Incandescence from ~800 K: dark red → orange → yellow at 1400 K. Kept below full so
     // the risk tint still reads through a glowing cell.
-    const float g = ramp(750.0f, 1400.0f, t);
+    const float g = ease(750.0f, 1400.0f, t);
     const glm::vec3 glow = g < 0.5f ? glm::mix(glm::vec3(0.5f, 0.03f, 0.0f), glm::vec3(1.0f, 0.38f, 0.03f), g / 0.5f)
                                     : glm::mix(glm::vec3(1.0f, 0.38f, 0.03f), glm::vec3(1.0f, 0.85f, 0.4f), (g - 0.5f) / 0.5f);
-    return {pack_rgb(albedo), pack_rgb(glow * (0.75f * g))};
+    return {pack_color(albedo), pack_color(glow * (0.75f * g))};
 }
 
 MetalView::MetalView(const Binding& b, std::span<const glm::vec3> rest, const MetalParams& params)

@@ -17,6 +17,7 @@
 #include <simffd/version.hpp>
 #include <simffd/vulkan.hpp>
 
+#include "colors.hpp"
 #include "frame_metrics.hpp"
 #include "gltf_export.hpp"
 #include "highlight_field.hpp"
@@ -38,51 +39,9 @@ namespace {
 // The contact sheet's pixel budget (64 Mpx: 256 MB of RGBA), shared by all its tiles.
 constexpr std::size_t kContactSheetPixels = std::size_t(64) << 20;
 
-
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-// ---- verification -----------------------------------------------------------------------
-template <class V>
-double rel_error(const std::vector<V>& gpu, const std::vector<V>& cpu) {
-    if (gpu.size() != cpu.size()) return std::numeric_limits<double>::infinity();
-    double diff = 0, scale = 0;
-    for (std::size_t i = 0; i < cpu.size(); ++i)
-        for (int c = 0; c < V::length(); ++c) {
-            double a = gpu[i][c], b = cpu[i][c];
-            if (std::isnan(a) != std::isnan(b)) return std::numeric_limits<double>::infinity();
-            if (std::isnan(b)) continue;
-            diff = std::max(diff, std::abs(a - b));
-            scale = std::max(scale, std::abs(b));
-        }
-    return diff / std::max(scale, 1e-6);
-}
-
-// ---- colours from the burn state --------------------------------------------------------
-std::uint32_t pack(glm::vec3 c) {
-    glm::uvec3 u = glm::uvec3(glm::clamp(c, 0.0f, 1.0f) * 255.0f + 0.5f);
-    return u.x | (u.y << 8) | (u.z << 16) | 0xff000000u;
-}
-float smoothstep(float a, float b, float x) {
-    float t = std::clamp((x - a) / (b - a), 0.0f, 1.0f);
-    return t * t * (3.0f - 2.0f * t);
-}
-
-VertexColor burn_color(glm::vec3 base, float T, float fuel, float initial_fuel, bool charred,
-                       float rate) {
-    const glm::vec3 scorched(0.36f, 0.2f, 0.09f), char_black(0.045f, 0.04f, 0.035f);
-    float burnt = charred ? 1.0f
-                          : smoothstep(0.1f, 0.8f, 1.0f - fuel / std::max(initial_fuel, 1e-6f));
-    glm::vec3 albedo = glm::mix(base, scorched, 0.7f * smoothstep(420.0f, 620.0f, T));
-    albedo = glm::mix(albedo, char_black, burnt);
-    // Glow: dark red → orange → yellow with temperature; embers glow less than flaming wood.
-    float g = smoothstep(650.0f, 1120.0f, T);
-    glm::vec3 ramp = g < 0.6f ? glm::mix(glm::vec3(0.45f, 0.02f, 0.0f), glm::vec3(1.0f, 0.32f, 0.02f), g / 0.6f)
-                              : glm::mix(glm::vec3(1.0f, 0.32f, 0.02f), glm::vec3(1.0f, 0.8f, 0.35f), (g - 0.6f) / 0.4f);
-    float strength = g * (rate > 0.0f ? 1.0f : 0.6f);
-    return {pack(albedo), pack(ramp * strength)};
 }
 
 struct Bounds {
@@ -100,32 +59,6 @@ std::string frame_name(int f, const char* ext) {
 
 
 }  // namespace
-
-double StageErrors::max() const {
-    return std::max({face_values, drive, state, lattice_deformed, lattice_relaxed, positions, normals});
-}
-
-json StageErrors::to_json() const {
-    return {{"face_values", face_values},
-            {"drive", drive},
-            {"state", state},
-            {"lattice_deformed", lattice_deformed},
-            {"lattice_relaxed", lattice_relaxed},
-            {"positions", positions},
-            {"normals", normals}};
-}
-
-StageErrors compare_stages(const StageData& g, const StageData& c) {
-    StageErrors e;
-    e.face_values = rel_error(g.face_values, c.face_values);
-    e.drive = rel_error(g.drive, c.drive);
-    e.state = rel_error(g.state, c.state);
-    e.lattice_deformed = rel_error(g.lattice_deformed, c.lattice_deformed);
-    e.lattice_relaxed = rel_error(g.lattice_relaxed, c.lattice_relaxed);
-    e.positions = rel_error(g.positions, c.positions);
-    e.normals = rel_error(g.normals, c.normals);
-    return e;
-}
 
 Mesh scene_mesh(const Scene& s) {
     const bool builtin = s.mesh.file.empty();
@@ -612,7 +545,7 @@ double SceneRun::normals_stage_error() {
         apply_deformation(cpu_->binding().lattice, gpu_stages_.lattice_relaxed, rest, out,
                           settings_.object_to_world, settings_.threads);
     }
-    return rel_error(gpu_stages_.normals, verify_normals_);
+    return relative_error(gpu_stages_.normals, verify_normals_);
 }
 
 }  // namespace simffd::app

@@ -13,18 +13,9 @@
 #include <simffd/deformer.hpp>
 
 #include "scene.hpp"
+#include "stage_errors.hpp"
 
 namespace simffd::app {
-
-// Max GPU−CPU difference per stage, relative to the largest magnitude of the CPU stage
-// (so 1e-3 means 0.1% of the stage's range), over every step of the run.
-struct StageErrors {
-    double face_values = 0, drive = 0, state = 0, lattice_deformed = 0, lattice_relaxed = 0,
-           positions = 0, normals = 0;
-    double max() const;
-    nlohmann::json to_json() const;
-};
-StageErrors compare_stages(const StageData& gpu, const StageData& cpu);
 
 struct FrameRecord {
     int frame = 0;
