@@ -5,7 +5,9 @@
 # "Gpu") also `gpu`. Without a Vulkan device they skip, unless CI=true: then they fail.
 add_executable(simffd_robustness_tests
     robustness_util.cpp robustness_util.hpp
+    api_fixture.hpp
     test_api.cpp
+    test_api_targets.cpp
     test_cli_inputs.cpp
     test_outputs.cpp
     test_reproducibility.cpp)
