@@ -53,18 +53,22 @@ struct ValidationLog {
             GTEST_SKIP() << "no Vulkan device: " << (error).what(); \
     } while (0)
 
+// Validation and synchronization validation on, every message counted in `log`.
+inline vk::ContextOptions validated_options(const std::shared_ptr<ValidationLog>& log) {
+    vk::ContextOptions options;
+    options.validation = true;
+    options.synchronization_validation = true;
+    options.on_validation_message = [log](const std::string& m) { log->add(m); };
+    return options;
+}
+
 // Every GPU test: a headless context with validation and synchronization validation; the
 // test fails if any validation message was reported, teardown (leak reports) included.
 class GpuTest : public ::testing::Test {
 protected:
     void SetUp() override {
-        vk::ContextOptions options;
-        options.validation = true;
-        options.synchronization_validation = true;
-        auto log = log_;
-        options.on_validation_message = [log](const std::string& m) { log->add(m); };
         try {
-            ctx_ = vk::Context::create_headless(options);
+            ctx_ = vk::Context::create_headless(validated_options(log_));
         } catch (const vk::NoDeviceError& e) {
             SIMFFD_NO_DEVICE(e);
         }

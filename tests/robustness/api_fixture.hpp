@@ -132,13 +132,8 @@ class Api : public ::testing::TestWithParam<Backend> {
 protected:
     void SetUp() override {
         if (GetParam() != Backend::vulkan) return;
-        vk::ContextOptions options;
-        options.validation = true;
-        options.synchronization_validation = true;
-        auto log = log_;
-        options.on_validation_message = [log](const std::string& m) { log->add(m); };
         try {
-            ctx_ = vk::Context::create_headless(options);
+            ctx_ = vk::Context::create_headless(gpu_test::validated_options(log_));
         } catch (const vk::NoDeviceError& e) {
             SIMFFD_NO_DEVICE(e);
         }
