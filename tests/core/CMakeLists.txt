@@ -7,6 +7,7 @@ set(SIMFFD_CORE_TESTS
     test_fields       # triangle binning and per-face averaging
     test_match        # match bending: drive, chain, anchors, deformer behaviour
     test_sheet        # sheet crumpling: drive, fold accumulation, axis policies, symmetry
+    test_sheet_models # the sheet's hinge folds and spring model, through CpuDeformer too
     test_relax        # springs and strain-limiting relaxation
     test_deformer     # CpuDeformer: determinism, reset, validation, stage data
     test_inverse      # docs/design.md §8 rest <-> world maps (added by the lead in 3e3ba10)
