@@ -271,7 +271,12 @@ TEST(Metal, MaxAngleCapsEachCell) {
     run.settings.metal.plastic_rate = 10.0f;
     run.start();
     for (int i = 0; i < 4; ++i) run.step(hot_spot(3.0f));
-    for (glm::vec2 s : run.deformer->stages().state) EXPECT_GE(s.y, -0.05f);
+    int capped = 0;
+    for (glm::vec2 s : run.deformer->stages().state) {
+        EXPECT_GE(s.y, -0.05f);
+        if (std::abs(s.y + 0.05f) <= 1e-6f) ++capped;
+    }
+    EXPECT_GT(capped, 0) << "no cell reached the cap: the test would pass if nothing bent";
 }
 
 TEST(Metal, BadInputIsAnError) {
