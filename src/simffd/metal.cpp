@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
@@ -46,10 +47,83 @@ void validate_metal_params(const MetalParams& p) {
         throw Error("metal: anchor must be start or end (the held end; with both_ends, the pin)");
 }
 
+namespace {
+
+std::string number(double v) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.6g", v);
+    return text;
+}
+
+// Checks that the mesh is a closed solid and returns its volume in mesh units³. The
+// divergence theorem per axis, V_a = Σ_t mean(a_t)·N_t,a (N_t the triangle's area vector),
+// about two origins o (the box's centre and its low corner): a closed mesh has Σ N_t = 0, so
+// all six agree with V; an open one (a missing cap) has Σ N_t ≠ 0 and V_a moves with o_a by
+// −o_a·Σ N_t,a, and one open along an axis (a tube) has that axis's V_a short of the others.
+// A closed mesh without a body (a double-sided sheet) agrees at V ≈ 0: V must first exceed
+// 1e-6 of its box's volume, then the six agree with it to 1e-4 of V.
+double closed_mesh_volume(const MeshView& mesh) {
+    glm::dvec3 lo(1e300), hi(-1e300);
+    for (std::size_t v = 0; v < mesh.vertex_count; ++v) {
+        lo = glm::min(lo, glm::dvec3(mesh.position(v)));
+        hi = glm::max(hi, glm::dvec3(mesh.position(v)));
+    }
+    const glm::dvec3 origins[2] = {0.5 * (lo + hi), lo};
+    glm::dvec3 axis_volume[2] = {glm::dvec3(0.0), glm::dvec3(0.0)};
+    for (int i = 0; i < 2; ++i)
+        for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+            const glm::dvec3 a = glm::dvec3(mesh.position(mesh.indices[3 * t])) - origins[i],
+                             b = glm::dvec3(mesh.position(mesh.indices[3 * t + 1])) - origins[i],
+                             c = glm::dvec3(mesh.position(mesh.indices[3 * t + 2])) - origins[i];
+            axis_volume[i] += (a + b + c) / 3.0 * (0.5 * glm::cross(b - a, c - a));
+        }
+    const double volume = (axis_volume[0].x + axis_volume[0].y + axis_volume[0].z) / 3.0;
+    const glm::dvec3 extent = hi - lo;
+    const double box = extent.x * extent.y * extent.z;
+    if (!std::isfinite(volume) || !std::isfinite(box))
+        throw Error("metal: the mesh's volume is not finite (coordinates too large)");
+    if (!(std::abs(volume) > 1e-6 * box))
+        throw Error("metal: the mesh encloses no volume (" + number(volume) + " units³ in a box of " + number(box) +
+                    "): a flat or double-sided surface, not a closed solid");
+    double spread = 0.0;
+    for (int i = 0; i < 2; ++i)
+        for (int a = 0; a < 3; ++a) spread = std::max(spread, std::abs(axis_volume[i][a] - volume));
+    if (!(spread <= 1e-4 * std::abs(volume)))
+        throw Error("metal: the mesh is not closed: its enclosed volume depends on the origin or the axis (" +
+                    number(volume) + " ± " + number(spread) + " units³); the bar needs a closed solid (capped ends, no holes)");
+    return std::abs(volume);
+}
+
+// The per-step formulas run in float on both backends: a moment or section modulus that
+// overflows or underflows float (meters_per_unit up to 1e30, any mesh scale) would make the
+// risk 0/0 or inf/inf = NaN, which max() treats differently in GLM and GLSL. Each cell's M must
+// be finite, its W finite and > 0, and its yield moment σ_y·W finite and > 0 from full
+// strength down to the softest (the risk at T_ref and T_soft, by metal_shared.glsl itself).
+void check_cell_data(const std::vector<glm::vec4>& data, const MetalParams& p) {
+    const glm::vec4 material(p.yield_strength, p.reference_temperature, p.softening_temperature, p.min_yield_fraction);
+    for (std::size_t k = 0; k < data.size(); ++k) {
+        const glm::vec4 c = data[k];
+        const std::string cell = "metal: cell " + std::to_string(k) + ": ";
+        if (!std::isfinite(c.x))
+            throw Error(cell + "the bending moment M is not finite in float (N·m); meters_per_unit, density, "
+                               "gravity, tip_load or the mesh's scale is too large");
+        if (!(std::isfinite(c.y) && c.y > 0.0f))
+            throw Error(cell + "the section modulus W = " + number(c.y) +
+                        " m³ is not finite and > 0 in float; meters_per_unit or the mesh's scale is out of range");
+        for (float t : {p.reference_temperature, p.softening_temperature})
+            if (!std::isfinite(shared::simffd_metal_risk(t, c, material)))
+                throw Error(cell + "the yield moment yield_strength·min_yield_fraction·W is not finite and > 0 in "
+                                   "float; yield_strength, min_yield_fraction, meters_per_unit or the mesh's scale "
+                                   "is out of range");
+    }
+}
+
+}  // namespace
+
 std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& l, const MetalParams& p) {
     const Frame& f = l.frame;
     const double unit = p.meters_per_unit;
-    // Extents in the lattice frame, and the enclosed volume about the first vertex (small terms).
+    // Extents in the lattice frame.
     glm::dvec3 lo(1e300), hi(-1e300);
     for (std::size_t v = 0; v < mesh.vertex_count; ++v) {
         const glm::vec3 d = mesh.position(v) - f.origin;
@@ -57,19 +131,11 @@ std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& l, c
         lo = glm::min(lo, q);
         hi = glm::max(hi, q);
     }
-    double volume = 0.0;
-    const glm::dvec3 o = mesh.vertex_count ? glm::dvec3(mesh.position(0)) : glm::dvec3(0.0);
-    for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
-        const glm::dvec3 a = glm::dvec3(mesh.position(mesh.indices[3 * t])) - o,
-                         b = glm::dvec3(mesh.position(mesh.indices[3 * t + 1])) - o,
-                         c = glm::dvec3(mesh.position(mesh.indices[3 * t + 2])) - o;
-        volume += glm::dot(a, glm::cross(b, c)) / 6.0;
-    }
-    volume = std::abs(volume) * unit * unit * unit;
+    const double volume = closed_mesh_volume(mesh) * unit * unit * unit;
     const double bx = (hi.x - lo.x) * unit, by = (hi.y - lo.y) * unit;
     const double z0 = lo.z * unit, z1 = hi.z * unit;
     if (!(volume > 0.0) || !std::isfinite(volume))
-        throw Error("metal: the mesh encloses no volume (it needs a closed solid)");
+        throw Error("metal: the mesh's volume in m³ is not finite and > 0 (meters_per_unit or the mesh's scale)");
     if (!(bx > 0.0 && by > 0.0 && z1 > z0))
         throw Error("metal: the mesh has no cross-section across the lattice axis");
 
@@ -123,6 +189,7 @@ std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& l, c
         if (tip_lever > 0.0) moment += double(p.tip_load) * tip_lever;
         data[std::size_t(k)] = glm::vec4(float(g_perp * moment), float(section), float(dir.x), float(dir.y));
     }
+    check_cell_data(data, p);
     return data;
 }
 

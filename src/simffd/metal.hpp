@@ -50,7 +50,9 @@ SIMFFD_API void validate_metal_params(const MetalParams& params);
 // over everything between the pivot and the free end (both_ends: the moment of a beam on
 // supports at both ends of the extent, from the reactions, tip_load at mid-span); W = b_x·b_y·(|ĝx|·b_x + |ĝy|·b_y)/6
 // with b the mesh's cross-section extents (b_x·b_y²/6 for a load along e_y). Throws
-// simffd::Error for a mesh that encloses no volume or has no cross-section.
+// simffd::Error for a mesh that is not a closed solid (its volume depends on the origin or
+// the axis, or is below 1e-6 of its box's), has no cross-section, or gives a cell whose M, W
+// or yield moment σ_y·W is out of float's range (the message names the cell).
 SIMFFD_API std::vector<glm::vec4> metal_cell_data(const MeshView& mesh, const Lattice& lattice,
                                                   const MetalParams& params);
 

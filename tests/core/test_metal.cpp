@@ -310,4 +310,95 @@ TEST(Metal, BadInputIsAnError) {
     EXPECT_THROW(metal_risk(d.binding(), wrong, metal_settings().metal, risk), Error);
 }
 
+// The per-step formulas are float on both backends: a cell whose M, W or yield moment leaves
+// float's range (a risk of 0/0 or inf/inf = NaN, which GLM's and GLSL's max() treat apart) is
+// refused when the cell data are made, naming the cell and the parameter.
+TEST(Metal, CellDataOutOfFloatRangeIsAnError) {
+    const Mesh bar = make_bar(500);
+    auto message = [](const Mesh& mesh, auto edit) {
+        DeformerSettings s = metal_settings();
+        edit(s.metal);
+        try {
+            CpuDeformer d(mesh.view(), s);
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    auto expect_names = [](const std::string& m, const char* what) {
+        EXPECT_NE(m.find("metal: cell 0: "), std::string::npos) << m;
+        EXPECT_NE(m.find(what), std::string::npos) << m;
+    };
+    // W = (1e-15 m)³/6 underflows float to 0.
+    expect_names(message(bar, [](MetalParams& p) { p.meters_per_unit = 1e-15f; }), "section modulus");
+    expect_names(message(bar, [](MetalParams& p) { p.meters_per_unit = 1e-15f; }), "meters_per_unit");
+    // M ≈ 1e125 N·m overflows float to inf.
+    expect_names(message(bar, [](MetalParams& p) { p.meters_per_unit = 1e30f; }), "bending moment");
+    // The mesh's own scale: a bar 1e11 m long (in cm) has M = inf in float at the default unit.
+    Mesh huge = bar;
+    for (glm::vec3& x : huge.positions) x *= 1e12f;
+    expect_names(message(huge, [](MetalParams&) {}), "bending moment");
+    expect_names(message(huge, [](MetalParams&) {}), "the mesh's scale");
+    // M = 0 (gravity along the bar) over a yield moment that underflows to 0: 0/0.
+    expect_names(message(bar, [](MetalParams& p) {
+                     p.gravity = {-9.81f, 0.0f, 0.0f};
+                     p.yield_strength = 1e-30f;
+                     p.min_yield_fraction = 1e-12f;
+                 }),
+                 "yield_strength");
+    // In range, however extreme the units: accepted, and every risk finite.
+    for (float unit : {1e-6f, 1e3f}) {
+        DeformerSettings s = metal_settings();
+        s.metal.meters_per_unit = unit;
+        CpuDeformer d(bar.view(), s);
+        std::vector<float> t(bar.positions.size(), 1500.0f), p(bar.positions.size(), 0.0f);
+        d.step(FieldsView{t.data(), p.data(), t.size(), FieldDomain::per_vertex}, 0.25f);
+        std::vector<float> risk;
+        metal_risk(d.binding(), d.stages().face_values, s.metal, risk);
+        for (float r : risk) EXPECT_TRUE(std::isfinite(r)) << unit;
+        for (glm::vec2 st : d.stages().state) EXPECT_TRUE(std::isfinite(st.x) && std::isfinite(st.y)) << unit;
+    }
+}
+
+// The mass comes from the enclosed volume, so the mesh must be a closed solid: an open box
+// (one cap missing: the volume depends on the origin), an open tube (both caps missing: the
+// volume along its axis is 0) and a double-sided wavy sheet (closed, but no volume) are
+// refused; the same closed box anywhere in space is not.
+TEST(Metal, MeshMustBeAClosedSolid) {
+    auto message = [](const Mesh& mesh) {
+        try {
+            CpuDeformer d(mesh.view(), metal_settings());
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    const Mesh box = make_box({0.0f, -0.5f, -0.5f}, {10.0f, 0.5f, 0.5f});
+    EXPECT_EQ(message(box), "no error");
+    Mesh moved = box;
+    for (glm::vec3& x : moved.positions) x += glm::vec3(300.0f, -70.0f, 25.0f);
+    EXPECT_EQ(message(moved), "no error");
+    Mesh open = box, tube = box;
+    open.indices.resize(open.indices.size() - 6);  // no cap at x = 10
+    tube.indices.resize(tube.indices.size() - 12);  // no caps at x = 0 and 10
+    for (const Mesh* m : {&open, &tube})
+        EXPECT_NE(message(*m).find("metal: the mesh is not closed: "), std::string::npos) << message(*m);
+    // A wavy 10 × 1 sheet, its triangles twice (both windings): closed, V at rounding level.
+    Mesh sheet;
+    const int nx = 40, ny = 4;
+    for (int j = 0; j <= ny; ++j)
+        for (int i = 0; i <= nx; ++i) {
+            const float x = 10.0f * float(i) / nx, y = float(j) / ny - 0.5f;
+            sheet.positions.push_back({x, y, 0.3f * std::sin(1.7f * x) + 0.2f * std::cos(2.3f * y + 0.4f * x)});
+        }
+    for (int side = 0; side < 2; ++side)
+        for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i) {
+                const std::uint32_t a = std::uint32_t(j * (nx + 1) + i), b = a + 1, c = a + nx + 1, d = c + 1;
+                if (side == 0) sheet.indices.insert(sheet.indices.end(), {a, b, d, a, d, c});
+                else sheet.indices.insert(sheet.indices.end(), {a, d, b, a, c, d});
+            }
+    EXPECT_NE(message(sheet).find("metal: the mesh encloses no volume"), std::string::npos) << message(sheet);
+}
+
 }  // namespace

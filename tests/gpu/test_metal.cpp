@@ -149,5 +149,67 @@ TEST_F(MetalParity, ColdBarStaysAtRest) {
     for (glm::vec2 d : g.drive) EXPECT_EQ(d, glm::vec2(0.0f));
 }
 
+// Cell data out of float's range (a risk of 0/0 or inf/inf = NaN, which GLM's max() and
+// GLSL's treat apart) and meshes that are not closed solids are refused by both backends
+// (the cell data are made once, on the CPU, for either); extreme units that stay in range
+// give finite, equal drives on both.
+TEST_F(MetalParity, OutOfRangeCellDataAndOpenMeshesAreRefusedByBothBackends) {
+    const Mesh bar = make_bar(600);
+    Mesh open = bar;  // the end cap at x = 10 left out
+    open.indices.clear();
+    for (std::size_t t = 0; t < bar.indices.size(); t += 3) {
+        const float x = std::min({bar.positions[bar.indices[t]].x, bar.positions[bar.indices[t + 1]].x,
+                                  bar.positions[bar.indices[t + 2]].x});
+        if (x < 10.0f - 1e-4f)
+            open.indices.insert(open.indices.end(), bar.indices.begin() + long(t), bar.indices.begin() + long(t) + 3);
+    }
+    ASSERT_LT(open.indices.size(), bar.indices.size());
+    struct Case {
+        const Mesh* mesh;
+        float meters_per_unit;
+        float yield_strength, min_yield_fraction;
+        glm::vec3 gravity;
+    };
+    const Case bad[] = {
+        {&bar, 1e-15f, 250e6f, 0.02f, {0.0f, 0.0f, -9.81f}},     // W = 0 in float
+        {&bar, 1e30f, 250e6f, 0.02f, {0.0f, 0.0f, -9.81f}},      // M = inf in float
+        {&bar, 0.01f, 1e-30f, 1e-12f, {-9.81f, 0.0f, 0.0f}},     // 0 / (σ_y·W = 0)
+        {&open, 0.01f, 250e6f, 0.02f, {0.0f, 0.0f, -9.81f}},     // not closed
+    };
+    for (const Case& c : bad) {
+        SCOPED_TRACE("meters_per_unit " + std::to_string(c.meters_per_unit));
+        DeformerSettings s;
+        s.model = Model::metal;
+        s.metal.meters_per_unit = c.meters_per_unit;
+        s.metal.yield_strength = c.yield_strength;
+        s.metal.min_yield_fraction = c.min_yield_fraction;
+        s.metal.gravity = c.gravity;
+        EXPECT_THROW(CpuDeformer(c.mesh->view(), s), Error);
+        EXPECT_THROW(vk::VulkanDeformer(ctx_, c.mesh->view(), s), Error);
+    }
+    for (float unit : {1e-6f, 1e3f}) {
+        SCOPED_TRACE("meters_per_unit " + std::to_string(unit));
+        DeformerSettings s;
+        s.model = Model::metal;
+        s.metal.meters_per_unit = unit;
+        s.metal.tip_load = 3.0f;
+        CpuDeformer cpu(bar.view(), s);
+        vk::VulkanDeformer gpu(ctx_, bar.view(), s);
+        std::vector<float> t(bar.positions.size(), 1500.0f), p(bar.positions.size(), 0.0f);
+        const FieldsView f{t.data(), p.data(), t.size(), FieldDomain::per_vertex};
+        cpu.step(f, 0.5f);
+        gpu.step(f, 0.5f);
+        StageData g;
+        gpu.read_stages(g);
+        float scale = 1e-3f;
+        for (const glm::vec2& d : cpu.stages().drive) {
+            EXPECT_TRUE(std::isfinite(d.x) && std::isfinite(d.y));
+            scale = std::max({scale, std::abs(d.x), std::abs(d.y)});
+        }
+        for (const glm::vec2& d : g.drive) EXPECT_TRUE(std::isfinite(d.x) && std::isfinite(d.y));
+        expect_close("drive", g.drive, cpu.stages().drive, 1e-5f * scale);
+    }
+}
+
 }  // namespace
 }  // namespace simffd::gpu_test
