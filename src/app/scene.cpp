@@ -562,6 +562,12 @@ void validate_scene(const Scene& s) {
     validate_settings(d);
     burn::validate_burn_params(s.burn);
     burn::validate_ignition(s.ignition.ignition);
+    // Combinations: steel heats but does not burn, and a torch is a world point.
+    if (s.model == Model::metal && !s.burn.heating_only)
+        fail("model metal needs burn.heating_only true (a metal bar heats under the torch; it has no fuel to burn)");
+    if (s.burn.heating_only && s.ignition.auto_point)
+        fail("ignition.auto must be false with burn.heating_only: the torch is the world point ignition.point "
+             "(not snapped onto the surface), so auto would be ignored");
 }
 
 }  // namespace simffd::app

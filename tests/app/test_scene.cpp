@@ -79,6 +79,39 @@ TEST(Scene, ErrorsNameTheKey) {
     EXPECT_NE(message(R"([1, 2])").find("object"), std::string::npos);
 }
 
+// Model and burn settings that do not go together are refused, naming the keys: a metal bar
+// that burns like wood, and ignition.auto (the end of a bar, a sheet's corner) with a torch
+// that is a world point (burn.heating_only), which would silently ignore it.
+TEST(Scene, ModelAndBurnCombinationsAreChecked) {
+    auto message = [](const char* text) {
+        try {
+            scene_from_json(json::parse(text));
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    const std::string burns = message(R"({"model": "metal", "burn": {"heating_only": false}})");
+    EXPECT_NE(burns.find("model metal needs burn.heating_only true"), std::string::npos) << burns;
+    for (const char* text : {R"({"model": "metal", "ignition": {"auto": true}})",
+                             R"({"model": "match", "burn": {"heating_only": true}})",
+                             R"({"model": "sheet", "burn": {"heating_only": true}, "ignition": {"auto": true}})"}) {
+        const std::string m = message(text);
+        EXPECT_NE(m.find("ignition.auto must be false with burn.heating_only"), std::string::npos) << text << ": " << m;
+    }
+    EXPECT_EQ(message(R"({"model": "metal"})"), "no error");
+    EXPECT_EQ(message(R"({"model": "match", "burn": {"heating_only": true}, "ignition": {"auto": false}})"),
+              "no error");
+    Scene s = builtin_scene("metal");
+    s.burn.heating_only = false;
+    EXPECT_THROW(validate_scene(s), Error);
+    // The CLI refuses it before any output (exit 1).
+    auto dir = test::temp_dir("scene_combinations");
+    std::ofstream(dir / "burning_metal.json") << R"({"model": "metal", "burn": {"heating_only": false}})";
+    EXPECT_EQ(test::cli({"run", (dir / "burning_metal.json").string(), "-q", "--out", (dir / "o").string()}), 1);
+    EXPECT_FALSE(std::filesystem::exists(dir / "o"));
+}
+
 TEST(Scene, FloatsArePrintedShortest) {
     const std::string text = scene_to_json(builtin_scene("match")).dump();
     EXPECT_NE(text.find("\"char_fuel\":0.02,"), std::string::npos) << text;
