@@ -43,6 +43,11 @@ void MetalView::colors(std::span<const float> temperature, std::span<VertexColor
         out[v] = metal_color(temperature[v], risk_[std::size_t(cell_of_vertex_[v])]);
 }
 
+bool MetalView::carries_no_moment() const {
+    return std::all_of(binding_.cell_data.begin(), binding_.cell_data.end(),
+                       [](const glm::vec4& c) { return c.x == 0.0f; });
+}
+
 float MetalView::max_risk() const {
     return risk_.empty() ? 0.0f : *std::max_element(risk_.begin(), risk_.end());
 }

@@ -25,6 +25,9 @@ public:
     // Per vertex colours from the burn's temperatures.
     void colors(std::span<const float> temperature, std::span<VertexColor> out) const;
     const std::vector<float>& risk() const { return risk_; }
+    // True when no cell carries a bending moment (gravity along the bar: a --mesh file is
+    // scaled and centred, not rotated, so a bar along z never sags).
+    bool carries_no_moment() const;
     float max_risk() const;
 
 private:

@@ -266,8 +266,17 @@ void SceneRun::make_devices() {
     metrics_ = std::make_unique<FrameMetrics>(scene_.model, primary_->binding().lattice,
                                               primary_->binding().rest_lattice, settings_.object_to_world,
                                               world_rest_, held == Anchor::end);
-    if (scene_.model == Model::metal)
+    if (scene_.model == Model::metal) {
         metal_ = std::make_unique<MetalView>(primary_->binding(), mesh_.positions, settings_.metal);
+        if (metal_->carries_no_moment()) {
+            const std::string text =
+                "metal: gravity is along the bar, so no cell carries a bending moment and it cannot sag; lay the "
+                "bar's long axis across gravity (deformer.metal.gravity, object space; a --mesh file is scaled and "
+                "centred, not rotated)";
+            totals_.notes.push_back(text);
+            std::fprintf(stderr, "simffd: warning: %s\n", text.c_str());
+        }
+    }
 
     // The camera's azimuth is measured from the mesh's main axis (FrameMetrics::heading_deg),
     // so the match's bending plane faces the camera however the mesh lies.

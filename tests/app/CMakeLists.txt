@@ -9,7 +9,7 @@ target_compile_definitions(simffd_app_test_util PUBLIC
 add_dependencies(simffd_app_test_util simffd_cli)
 
 add_executable(simffd_app_tests test_burn.cpp test_scene.cpp test_mesh_io.cpp test_cli.cpp
-    test_highlight_field.cpp)
+    test_highlight_field.cpp test_metal_run.cpp)
 target_link_libraries(simffd_app_tests PRIVATE simffd_app_test_util GTest::gtest_main)
 gtest_discover_tests(simffd_app_tests DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS app SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
