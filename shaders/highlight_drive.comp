@@ -3,7 +3,7 @@
 // The highlight model's drive (docs/design.md §11): one invocation per cell. The faces are the
 // cells; the cell's target log-scale comes from the area-weighted field mean over its
 // (2r+1)³ neighbourhood, summed in the order of the CPU highlight_drive; the state
-// integrates (g, 1) (no clamp but the shared cap).
+// (running mean of g, clock) follows simffd_highlight_accumulate, as the CPU's.
 #include "simffd_kernel.glsl"
 #include "highlight_shared.glsl"
 
@@ -29,8 +29,5 @@ void main() {
             }
     vec2 d = vec2(simffd_highlight_target(sum, hp.x, hp.y, hp.z), 1.0);
     drive[c] = d;
-    vec2 s = state[c];
-    s.x = simffd_accumulate(s.x, d.x, pc.dt, 0.0, false);
-    s.y = simffd_accumulate(s.y, d.y, pc.dt, 0.0, false);
-    state[c] = s;
+    state[c] = simffd_highlight_accumulate(state[c], d.x, pc.dt);
 }

@@ -14,12 +14,26 @@ SIMFFD_FN float simffd_highlight_target(vec2 sum, float low, float high, float g
     return gain * (v - 0.5f);
 }
 
-// The log-scale a cell shows: its time-mean target (state.x = ∫ g dt over state.y = ∫ dt)
-// eased in over `ramp_time` seconds by a smoothstep, so the growth starts and ends gently.
+// A cell's state (ḡ, t): the running time-mean of its target and the clock, updated by one
+// step of `dt` with target g. ḡ moves toward g by dt/(t + dt) (1 on the first step), so up
+// to the clock's cap it is exactly ∫ g dt / ∫ dt, and a static field's mean is g and stays
+// g; the clock stops at SIMFFD_STATE_CAP, after which ḡ follows a changing field as a
+// moving average over about that many seconds. ḡ is a convex mix of targets, so it stays
+// within ±|gain|/2 (no cap needed); a non-finite result keeps the state.
+SIMFFD_FN vec2 simffd_highlight_accumulate(vec2 state, float target, float dt) {
+    float t = min(state.y + dt, SIMFFD_STATE_CAP);
+    vec2 next = vec2(state.x + (target - state.x) * (dt / (state.y + dt)), t);
+    if (!simffd_is_finite(next.x) || !simffd_is_finite(next.y)) return state;
+    return next;
+}
+
+// The log-scale a cell shows: its time-mean target (state.x, simffd_highlight_accumulate)
+// eased in over `ramp_time` seconds of its clock (state.y) by a smoothstep, so the growth
+// starts and ends gently.
 SIMFFD_FN float simffd_highlight_log_scale(vec2 state, float ramp_time) {
     if (!(state.y > 0.0f)) return 0.0f;
     float u = clamp(state.y / ramp_time, 0.0f, 1.0f);
-    return (state.x / state.y) * (u * u * (3.0f - 2.0f * u));
+    return state.x * (u * u * (3.0f - 2.0f * u));
 }
 
 // A lattice edge's scale: the geometric mean of the scales of the `count` (1 to 4) cells

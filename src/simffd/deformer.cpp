@@ -133,6 +133,10 @@ void CpuDeformer::step(const FieldsView& fields, float dt) {
         model.drive(binding_, stages_.face_values, settings_, stages_.drive);
         const Accumulation acc = model.accumulation(lattice, settings_);
         for (std::size_t c = 0; c < stages_.state.size(); ++c) {
+            if (model.accumulate) {  // the model's own state update
+                stages_.state[c] = model.accumulate(stages_.state[c], stages_.drive[c], dt);
+                continue;
+            }
             for (int a = 0; a < 2; ++a)
                 stages_.state[c][a] = shared::simffd_accumulate(
                     stages_.state[c][a], stages_.drive[c][a], dt, acc.limit, acc.instantaneous);

@@ -30,8 +30,9 @@ void validate_highlight_params(const HighlightParams& p) {
     if (!(std::abs(p.gain) <= 8.0f)) throw Error("highlight: gain must be within ±8");
     if (p.radius < 0 || p.radius > 3)
         throw Error("highlight: radius must be within 0..3, got " + std::to_string(p.radius));
-    if (!(std::isfinite(p.ramp_time) && p.ramp_time > 0.0f && p.ramp_time <= 1e6f))
-        throw Error("highlight: ramp_time must be within (0, 1e6] seconds");
+    // The ramp runs on the state's clock, which stops at SIMFFD_STATE_CAP seconds.
+    if (!(std::isfinite(p.ramp_time) && p.ramp_time > 0.0f && p.ramp_time <= shared::SIMFFD_STATE_CAP))
+        throw Error("highlight: ramp_time must be within (0, 1e4] seconds");
 }
 
 void highlight_drive(const Lattice& l, std::span<const glm::vec4> face_values,
@@ -125,8 +126,18 @@ const ModelDefinition& highlight_model_definition() {
             const int k = std::clamp(int(std::floor(g.z)), 0, l.cells.z - 1);
             return long(l.cell_index(i, j, k));
         },
-        .pinned = [](const Lattice& l, const DeformerSettings&) {
-            return std::vector<std::uint8_t>(l.vertex_count(), 0);  // nothing is held
+        // Keeping the bounds holds the boundary vertices: the lattice kernel puts them on
+        // the rest planes exactly, and the relaxation (any τ) must not pull them off.
+        // Free: nothing is held.
+        .pinned = [](const Lattice& l, const DeformerSettings& s) {
+            std::vector<std::uint8_t> pinned(l.vertex_count(), 0);
+            if (!s.highlight.keep_bounds) return pinned;
+            for (int k = 0; k <= l.cells.z; ++k)
+                for (int j = 0; j <= l.cells.y; ++j)
+                    for (int i = 0; i <= l.cells.x; ++i)
+                        if (i == 0 || j == 0 || k == 0 || i == l.cells.x || j == l.cells.y || k == l.cells.z)
+                            pinned[l.vertex_index(i, j, k)] = 1;
+            return pinned;
         },
         .pivots = [](const Lattice& l) {  // unused by the kernel; the cell centres, as the sheet
             std::vector<glm::vec3> pivots;
@@ -138,8 +149,11 @@ const ModelDefinition& highlight_model_definition() {
         .cell_data = nullptr,
         .drive = [](const Binding& b, std::span<const glm::vec4> faces, const DeformerSettings& s,
                     std::vector<glm::vec2>& drive) { highlight_drive(b.lattice, faces, s.highlight, drive); },
-        // state += (g, 1)·dt: no clamp beyond the shared state cap.
+        // Not the generic integrals: (running mean of g, clock), simffd_highlight_accumulate.
         .accumulation = [](const Lattice&, const DeformerSettings&) { return Accumulation{}; },
+        .accumulate = [](glm::vec2 state, glm::vec2 drive, float dt) {
+            return shared::simffd_highlight_accumulate(state, drive.x, dt);
+        },
         .deform = [](const Binding& b, std::span<const glm::vec2> state, const DeformerSettings& s,
                      std::vector<glm::vec3>& deformed) {
             highlight_lattice(b.lattice, state, s.highlight, deformed);

@@ -26,7 +26,7 @@ struct HighlightParams {
     float high = 1.0f;           //   the field's range over the mesh, high > low
     float gain = 1.0f;           // log-scale range: a cell's scale is e^{g·(v̂ − ½)}, |g| <= 8
     int radius = 1;              // the cell's mean is over (2r+1)³ cells, r in 0..3
-    float ramp_time = 1.0f;      // seconds to ease the growth in, > 0
+    float ramp_time = 1.0f;      // seconds to ease the growth in, (0, 1e4] (the state's clock cap)
     bool keep_bounds = false;    // the lattice's boundary vertices stay on its rest planes,
                                  //   fitted with no padding (DeformerSettings::padding unused)
 };
@@ -35,12 +35,13 @@ struct HighlightParams {
 SIMFFD_API void validate_highlight_params(const HighlightParams& params);
 
 // Per cell (g, 1): the target log-scale (simffd_highlight_target over the cell's
-// (2r+1)³ neighbourhood of faces = cells, summed k, j, i ascending) and the clock the
-// state integrates; `face_values` holds one entry per cell.
+// (2r+1)³ neighbourhood of faces = cells, summed k, j, i ascending) and the clock's rate;
+// `face_values` holds one entry per cell. The state follows simffd_highlight_accumulate
+// (shaders/highlight_shared.glsl): per cell (running time-mean of g, clock).
 SIMFFD_API void highlight_drive(const Lattice& lattice, std::span<const glm::vec4> face_values,
                                 const HighlightParams& params, std::vector<glm::vec2>& drive);
 
-// The deformed lattice from the state (per cell (∫ g dt, ∫ dt)): every lattice line is
+// The deformed lattice from the state (per cell (mean g, clock)): every lattice line is
 // re-spaced by the scales of its edges (simffd_highlight_coordinate), in the lattice frame.
 SIMFFD_API void highlight_lattice(const Lattice& lattice, std::span<const glm::vec2> state,
                                   const HighlightParams& params, std::vector<glm::vec3>& deformed);

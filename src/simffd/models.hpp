@@ -57,6 +57,10 @@ struct ModelDefinition {
     void (*drive)(const Binding& binding, std::span<const glm::vec4> face_values,
                   const DeformerSettings& settings, std::vector<glm::vec2>& drive);
     Accumulation (*accumulation)(const Lattice& lattice, const DeformerSettings& settings);
+    // Optional: one cell's next state from its state, drive and dt, for a model whose state
+    // is not two independently clamped integrals (the highlight's running mean and clock);
+    // null = the generic simffd_accumulate/simffd_limit_bend with `accumulation`.
+    glm::vec2 (*accumulate)(glm::vec2 state, glm::vec2 drive, float dt) = nullptr;
     // The deformed lattice from the accumulated state; `deformed` holds the previous step's
     // lattice on entry (the rest lattice after reset), for models that warm-start.
     void (*deform)(const Binding& binding, std::span<const glm::vec2> state,

@@ -11,6 +11,10 @@
 
 #include "test_util.hpp"
 
+namespace simffd::shared {
+#include "highlight_shared.glsl"
+}  // namespace simffd::shared
+
 namespace {
 
 using namespace simffd;
@@ -124,6 +128,39 @@ TEST(Highlight, GrowthEasesInOverTheRampAndThenHolds) {
     for (int s = 4; s < 8; ++s) EXPECT_NEAR(lift[s], lift[3], 1e-5f) << "step " << s;
 }
 
+// The state's clock stops at SIMFFD_STATE_CAP (10⁴ s); the shown scale must not drift
+// when it does: neither over-grow (a sum still growing over a stopped clock) nor fade (a
+// sum capped before the clock, |g| > 1). Steps of 1000 s pass the cap after 10 steps.
+TEST(Highlight, ShownScaleHoldsPastTheStateCap) {
+    const Mesh mesh = sphere(16);
+    for (float gain : {1.5f, 6.0f}) {  // |g| up to 0.75 and up to 3
+        SCOPED_TRACE("gain " + std::to_string(gain));
+        DeformerSettings s = highlight_settings();
+        s.highlight.gain = gain;
+        CpuDeformer d(mesh.view(), s);
+        const std::vector<float> z = heights(mesh);
+        d.step(view(z), 1000.0f);  // past the 1 s ramp at once
+        const std::vector<glm::vec3> held = d.stages().lattice_relaxed;
+        const float size = lattice_size(d.binding().lattice);
+        float worst_scale = 0.0f, worst_target = 0.0f;
+        for (int k = 0; k < 30; ++k) {
+            d.step(view(z), 1000.0f);
+            EXPECT_LE(d.stages().state[0].y, 1.0e4f);  // the clock stopped at the cap
+            ASSERT_LT(max_dist(d.stages().lattice_relaxed, held), 1e-6f * size) << "step " << k;
+        }
+        // The shown log-scale of every cell is its target g.
+        for (std::size_t c = 0; c < d.stages().state.size(); ++c) {
+            const float shown = shared::simffd_highlight_log_scale(d.stages().state[c], s.highlight.ramp_time);
+            const float target = d.stages().drive[c].x;
+            EXPECT_NEAR(shown, target, 1e-6f * gain) << "cell " << c;
+            worst_scale = std::max(worst_scale, std::abs(shown - target));
+            worst_target = std::max(worst_target, std::abs(target));
+        }
+        EXPECT_GT(worst_target, 0.3f * gain);  // the field does drive the cells
+        std::printf("gain %.1f: after 3.1e4 s, max |shown - target| log-scale %.3g\n", gain, worst_scale);
+    }
+}
+
 TEST(Highlight, MidRangeFieldIsNeutralAndLowFieldShrinksUniformly) {
     const Mesh mesh = sphere(12);
     const float size = 2.0f;
@@ -174,45 +211,52 @@ TEST(Highlight, CellsWithoutSurfaceNearbyAreNeutral) {
 }
 
 TEST(Highlight, KeepBoundsKeepsTheLatticeOnItsPlanesAndTheMeshInItsBox) {
-    const Mesh mesh = sphere(24);
-    CpuDeformer d(mesh.view(), highlight_settings(true));
-    const std::vector<float> z = heights(mesh);
-    for (int s = 0; s < 6; ++s) d.step(view(z), 0.25f);
-    const Lattice& l = d.binding().lattice;
-    const std::vector<glm::vec3>& x = d.stages().lattice_relaxed;
-    const std::vector<glm::vec3>& r = d.binding().rest_lattice;
-    const float size = lattice_size(l);
-    // Boundary vertices stay on their planes (only tangential motion): 1e-6 of the size.
-    for (int k = 0; k <= l.cells.z; ++k)
-        for (int j = 0; j <= l.cells.y; ++j)
-            for (int i = 0; i <= l.cells.x; ++i) {
-                const std::size_t v = l.vertex_index(i, j, k);
-                const glm::ivec3 g(i, j, k);
-                for (int a = 0; a < 3; ++a)
-                    if (g[a] == 0 || g[a] == l.cells[a]) {
-                        EXPECT_NEAR(x[v][a], r[v][a], 1e-6f * size) << v;
-                    }
-            }
-    // The lattice moved inside (it is no identity) ...
-    EXPECT_GT(max_dist(x, r), 0.05f * size);
-    // ... and the mesh's box stays the rest box: the lattice is fitted with no padding (the
-    // fit's floor, 1e-4 of the largest extent), so the extreme points lie next to the
-    // planes; the box moves by less than that floor on every side.
-    glm::vec3 lo(1e9f), hi(-1e9f), rlo(1e9f), rhi(-1e9f);
-    for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
-        lo = glm::min(lo, d.stages().positions[v]), hi = glm::max(hi, d.stages().positions[v]);
-        rlo = glm::min(rlo, mesh.positions[v]), rhi = glm::max(rhi, mesh.positions[v]);
+    for (bool default_relax : {false, true}) {
+        // The default relaxation (τ = 0.1) is far below the growth: without the boundary pinned
+        // it would pull boundary vertices off their planes.
+        SCOPED_TRACE(default_relax ? "default RelaxParams" : "tau 10");
+        const Mesh mesh = sphere(24);
+        DeformerSettings settings = highlight_settings(true);
+        if (default_relax) settings.relax = RelaxParams{};
+        CpuDeformer d(mesh.view(), settings);
+        const std::vector<float> z = heights(mesh);
+        for (int s = 0; s < 6; ++s) d.step(view(z), 0.25f);
+        const Lattice& l = d.binding().lattice;
+        const std::vector<glm::vec3>& x = d.stages().lattice_relaxed;
+        const std::vector<glm::vec3>& r = d.binding().rest_lattice;
+        const float size = lattice_size(l);
+        // Boundary vertices stay on their planes (only tangential motion): 1e-6 of the size.
+        for (int k = 0; k <= l.cells.z; ++k)
+            for (int j = 0; j <= l.cells.y; ++j)
+                for (int i = 0; i <= l.cells.x; ++i) {
+                    const std::size_t v = l.vertex_index(i, j, k);
+                    const glm::ivec3 g(i, j, k);
+                    for (int a = 0; a < 3; ++a)
+                        if (g[a] == 0 || g[a] == l.cells[a]) {
+                            EXPECT_NEAR(x[v][a], r[v][a], 1e-6f * size) << v;
+                        }
+                }
+        // The lattice moved inside (it is no identity) ...
+        EXPECT_GT(max_dist(x, r), 0.05f * size);
+        // ... and the mesh's box stays the rest box: the lattice is fitted with no padding (the
+        // fit's floor, 1e-4 of the largest extent), so the extreme points lie next to the
+        // planes; the box moves by less than that floor on every side.
+        glm::vec3 lo(1e9f), hi(-1e9f), rlo(1e9f), rhi(-1e9f);
+        for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+            lo = glm::min(lo, d.stages().positions[v]), hi = glm::max(hi, d.stages().positions[v]);
+            rlo = glm::min(rlo, mesh.positions[v]), rhi = glm::max(rhi, mesh.positions[v]);
+        }
+        const float floor_pad = 1e-4f * 2.0f;  // the sphere's largest extent is 2
+        float worst = 0.0f;
+        for (int a = 0; a < 3; ++a) {
+            EXPECT_LE(std::abs(lo[a] - rlo[a]), floor_pad) << "axis " << a;
+            EXPECT_LE(std::abs(hi[a] - rhi[a]), floor_pad) << "axis " << a;
+            worst = std::max({worst, std::abs(lo[a] - rlo[a]), std::abs(hi[a] - rhi[a])});
+        }
+        std::printf("keep bounds: max mesh bounds change %.3g of the extent; lattice moved %.3g of its size\n",
+                    worst / 2.0f, max_dist(x, r) / size);
+        EXPECT_EQ(d.stats().inverted_tets, 0u);
     }
-    const float floor_pad = 1e-4f * 2.0f;  // the sphere's largest extent is 2
-    float worst = 0.0f;
-    for (int a = 0; a < 3; ++a) {
-        EXPECT_LE(std::abs(lo[a] - rlo[a]), floor_pad) << "axis " << a;
-        EXPECT_LE(std::abs(hi[a] - rhi[a]), floor_pad) << "axis " << a;
-        worst = std::max({worst, std::abs(lo[a] - rlo[a]), std::abs(hi[a] - rhi[a])});
-    }
-    std::printf("keep bounds: max mesh bounds change %.3g of the extent; lattice moved %.3g of its size\n",
-                worst / 2.0f, max_dist(x, r) / size);
-    EXPECT_EQ(d.stats().inverted_tets, 0u);
 }
 
 TEST(Highlight, BadParametersAreErrors) {

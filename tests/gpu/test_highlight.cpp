@@ -67,8 +67,7 @@ void run_highlight_parity(const std::shared_ptr<vk::Context>& ctx, bool keep_bou
         std::vector<glm::vec2> drive, state(previous_state.size());
         highlight_drive(b.lattice, g.face_values, s.highlight, drive);
         for (std::size_t c = 0; c < state.size(); ++c)
-            for (int a = 0; a < 2; ++a)
-                state[c][a] = shared::simffd_accumulate(previous_state[c][a], g.drive[c][a], dt, 0.0f, false);
+            state[c] = model_definition(Model::highlight).accumulate(previous_state[c], g.drive[c], dt);
         previous_state = g.state;
         std::vector<glm::vec3> deformed;
         highlight_lattice(b.lattice, g.state, s.highlight, deformed);
@@ -112,6 +111,85 @@ TEST_F(HighlightTest, StageByStageFree) { run_highlight_parity(ctx_, false, Norm
 
 TEST_F(HighlightTest, StageByStageKeepBoundsSmoothNormals) {
     run_highlight_parity(ctx_, true, NormalMode::smooth);
+}
+
+DeformerSettings long_run_settings(bool keep_bounds) {
+    DeformerSettings s;
+    s.model = Model::highlight;
+    s.highlight = {.cells = {10, 3, 3}, .low = -2.0f, .high = 2.0f, .gain = 6.0f, .radius = 1,
+                   .ramp_time = 0.3f, .keep_bounds = keep_bounds};
+    return s;
+}
+
+// The state's clock stops at SIMFFD_STATE_CAP (10⁴ s): on both backends the state stays the
+// running mean and the lattice holds still past it (steps of 1000 s; |g| up to 3 > 1, where
+// a separately capped sum would fade the highlight).
+TEST_F(HighlightTest, ShownScaleHoldsPastTheStateCap) {
+    const Mesh mesh = make_matchstick(3000);
+    DeformerSettings s = long_run_settings(false);
+    s.relax.tau = 10.0f;
+    CpuDeformer cpu(mesh.view(), s);
+    vk::VulkanDeformer gpu(ctx_, mesh.view(), s);
+    const float size = object_size(cpu.binding());
+    const std::vector<float> field = wavy_field(mesh);
+    const FieldsView fields{field.data(), field.data(), field.size(), FieldDomain::per_vertex};
+    cpu.step(fields, 1000.0f);
+    gpu.step(fields, 1000.0f);
+    StageData first;
+    gpu.read_stages(first);
+    StageData g;
+    for (int k = 0; k < 20; ++k) {
+        cpu.step(fields, 1000.0f);
+        gpu.step(fields, 1000.0f);
+    }
+    gpu.read_stages(g);
+    float max_target = 0.0f;
+    for (const glm::vec2& d : g.drive) max_target = std::max(max_target, std::abs(d.x));
+    EXPECT_GT(max_target, 1.0f);
+    expect_close("state", g.state, cpu.stages().state, 1e-5f * 1e4f);
+    for (std::size_t c = 0; c < g.state.size(); ++c) {
+        EXPECT_EQ(g.state[c].y, 1.0e4f) << "cell " << c;  // the clock stopped at the cap
+        EXPECT_NEAR(g.state[c].x, g.drive[c].x, 1e-6f * max_target) << "cell " << c;  // the mean is g
+    }
+    expect_close("GPU lattice held", g.lattice_deformed, first.lattice_deformed, 1e-6f * size);
+    expect_close("CPU lattice held", cpu.stages().lattice_deformed, first.lattice_deformed, 1e-5f * size);
+}
+
+// keep_bounds under the default relaxation (τ = 0.1, far below the growth): the boundary
+// vertices are pinned, so on both backends they stay on their rest planes.
+TEST_F(HighlightTest, KeepBoundsHoldsThePlanesUnderTheDefaultRelaxation) {
+    const Mesh mesh = make_matchstick(3000);
+    const DeformerSettings s = long_run_settings(true);  // default RelaxParams
+    CpuDeformer cpu(mesh.view(), s);
+    vk::VulkanDeformer gpu(ctx_, mesh.view(), s);
+    const Binding& b = cpu.binding();
+    const Lattice& l = b.lattice;
+    const float extent = std::max({l.extent.x, l.extent.y, l.extent.z});
+    const std::vector<float> field = wavy_field(mesh);
+    const FieldsView fields{field.data(), field.data(), field.size(), FieldDomain::per_vertex};
+    for (int k = 0; k < 5; ++k) cpu.step(fields, 0.1f), gpu.step(fields, 0.1f);
+    StageData g;
+    gpu.read_stages(g);
+    EXPECT_GT(cpu.stats().max_stretch_before, 1.0f + s.relax.tau);  // the relaxation acts
+    const glm::vec3 axes[3] = {l.frame.x, l.frame.y, l.frame.z};
+    int boundary = 0;
+    for (int k = 0; k <= l.cells.z; ++k)
+        for (int j = 0; j <= l.cells.y; ++j)
+            for (int i = 0; i <= l.cells.x; ++i) {
+                const std::size_t v = l.vertex_index(i, j, k);
+                const glm::ivec3 at(i, j, k);
+                for (int a = 0; a < 3; ++a)
+                    if (at[a] == 0 || at[a] == l.cells[a]) {
+                        ++boundary;
+                        const float rest = glm::dot(b.rest_lattice[v], axes[a]);
+                        EXPECT_NEAR(glm::dot(cpu.stages().lattice_relaxed[v], axes[a]), rest, 1e-6f * extent)
+                            << "CPU vertex " << v << " axis " << a;
+                        EXPECT_NEAR(glm::dot(g.lattice_relaxed[v], axes[a]), rest, 1e-6f * extent)
+                            << "GPU vertex " << v << " axis " << a;
+                    }
+            }
+    EXPECT_GT(boundary, 0);
+    EXPECT_GT(max_dist(g.lattice_relaxed, b.rest_lattice), 0.02f * extent);  // it did deform
 }
 
 }  // namespace
