@@ -44,7 +44,8 @@ Binding make_binding(const MeshView& mesh, const DeformerSettings& s) {
     const ModelDefinition& model = model_definition(s.model);
     Binding b;
     b.model = s.model;
-    b.lattice = s.explicit_frame ? fit_lattice(mesh, s.frame, model.cells(s), s.padding)
+    const float padding = model.padding ? model.padding(s) : s.padding;
+    b.lattice = s.explicit_frame ? fit_lattice(mesh, s.frame, model.cells(s), padding)
                                  : model.fit(mesh, s);
     b.rest_lattice = b.lattice.rest_vertices();
     b.faces = bin_triangles(mesh, b.lattice, s.model);

@@ -106,17 +106,25 @@ void highlight_lattice(const Lattice& l, std::span<const glm::vec2> state, const
 
 // --- The highlight as a model (models.hpp) ---
 
+namespace {
+
+float highlight_padding(const DeformerSettings& s) { return s.highlight.keep_bounds ? 0.0f : s.padding; }
+
+}  // namespace
+
 const ModelDefinition& highlight_model_definition() {
     static const ModelDefinition definition{
         .model = Model::highlight,
         .name = "highlight",
         .simulated = true,
         .cells = [](const DeformerSettings& s) { return s.highlight.cells; },
-        // World axes. Keeping the bounds fits tight (padding 0: the fit's 1e-4 floor), so
-        // that the mesh's extreme points lie on the planes the lattice keeps.
+        // World axes (or the explicit frame, make_binding). Keeping the bounds fits tight
+        // (padding 0: the fit's 1e-4 floor), so that the mesh's extreme points lie on the
+        // planes the lattice keeps.
         .fit = [](const MeshView& mesh, const DeformerSettings& s) {
-            return fit_lattice(mesh, Frame{}, s.highlight.cells, s.highlight.keep_bounds ? 0.0f : s.padding);
+            return fit_lattice(mesh, Frame{}, s.highlight.cells, highlight_padding(s));
         },
+        .padding = highlight_padding,
         .face_count = [](const Lattice& l) { return l.cell_count(); },
         // Faces are the cells: a triangle belongs to the cell holding its centroid.
         .face_of_triangle = [](const Lattice& l, glm::vec3 centroid, glm::vec3) {

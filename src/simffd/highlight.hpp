@@ -28,7 +28,8 @@ struct HighlightParams {
     int radius = 1;              // the cell's mean is over (2r+1)³ cells, r in 0..3
     float ramp_time = 1.0f;      // seconds to ease the growth in, (0, 1e4] (the state's clock cap)
     bool keep_bounds = false;    // the lattice's boundary vertices stay on its rest planes,
-                                 //   fitted with no padding (DeformerSettings::padding unused)
+                                 //   fitted with no padding (DeformerSettings::padding unused,
+                                 //   with explicit_frame too)
 };
 
 // Throws simffd::Error for a parameter out of range.

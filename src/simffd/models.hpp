@@ -40,6 +40,9 @@ struct ModelDefinition {
     // The lattice fitted in the model's own frame (settings.explicit_frame is handled by
     // make_binding).
     Lattice (*fit)(const MeshView& mesh, const DeformerSettings& settings);
+    // Optional: the padding fit_lattice uses, for make_binding's explicit-frame fit as for
+    // `fit` (the highlight keeping its bounds fits with none); null = settings.padding.
+    float (*padding)(const DeformerSettings& settings) = nullptr;
     // Proxy faces of this lattice, and the face of one triangle (-1: not mapped).
     std::size_t (*face_count)(const Lattice& lattice);
     long (*face_of_triangle)(const Lattice& lattice, glm::vec3 centroid, glm::vec3 unit_normal);

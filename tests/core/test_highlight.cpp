@@ -259,6 +259,37 @@ TEST(Highlight, KeepBoundsKeepsTheLatticeOnItsPlanesAndTheMeshInItsBox) {
     }
 }
 
+// With an explicit frame make_binding fits the lattice itself; keep_bounds must still fit
+// with no padding (the model's padding hook), so the mesh touches the planes it keeps.
+TEST(Highlight, KeepBoundsFitsWithNoPaddingInAnExplicitFrame) {
+    const Mesh mesh = sphere(16, glm::vec3(0.5f, -0.25f, 2.0f));
+    for (bool keep_bounds : {false, true}) {
+        SCOPED_TRACE(keep_bounds ? "keep bounds" : "free");
+        DeformerSettings s = highlight_settings(keep_bounds);
+        s.padding = 0.05f;
+        s.explicit_frame = true;
+        const float c = std::cos(0.3f), sn = std::sin(0.3f);
+        s.frame.x = glm::vec3(c, sn, 0.0f), s.frame.y = glm::vec3(-sn, c, 0.0f);  // turned about z
+        const Binding b = make_binding(mesh.view(), s);
+        const Lattice& l = b.lattice;
+        EXPECT_LT(glm::length(l.frame.x - s.frame.x), 1e-6f);  // the explicit frame is used
+        // The mesh's box in the lattice frame, and the gap to the lattice on every side.
+        const glm::vec3 axes[3] = {l.frame.x, l.frame.y, l.frame.z};
+        glm::vec3 lo(1e9f), hi(-1e9f);
+        for (const glm::vec3& p : mesh.positions)
+            for (int a = 0; a < 3; ++a) {
+                const float t = glm::dot(p - l.frame.origin, axes[a]);
+                lo[a] = std::min(lo[a], t), hi[a] = std::max(hi[a], t);
+            }
+        const glm::vec3 size = hi - lo;
+        const float gap = (keep_bounds ? 1e-4f : s.padding) * std::max({size.x, size.y, size.z});
+        for (int a = 0; a < 3; ++a) {  // the fit's floor (1e-4) with keep_bounds, else the padding
+            EXPECT_NEAR(lo[a], gap, 1e-2f * gap) << "axis " << a;
+            EXPECT_NEAR(l.extent[a] - hi[a], gap, 1e-2f * gap) << "axis " << a;
+        }
+    }
+}
+
 TEST(Highlight, BadParametersAreErrors) {
     const Mesh mesh = sphere(8);
     const auto bad = [&](auto change) {
