@@ -6,6 +6,7 @@
 #include <string>
 
 #include <simffd/binding.hpp>
+#include <simffd/detail/parallel.hpp>
 #include <simffd/detail/shared_math.hpp>
 #include <simffd/error.hpp>
 #include <simffd/models.hpp>
@@ -16,10 +17,12 @@ namespace shared {
 }  // namespace shared
 
 void validate_highlight_params(const HighlightParams& p) {
+    // The cap bounds the lattice step's cost (highlight.hpp, kMaxHighlightCellsPerAxis).
     for (int a = 0; a < 3; ++a)
-        if (p.cells[a] < 1 || p.cells[a] > kMaxCellsPerAxis)
-            throw Error("highlight: cells must be within 1.." + std::to_string(kMaxCellsPerAxis) +
-                        " per axis, got " + std::to_string(p.cells[a]) + " on axis " + std::to_string(a));
+        if (p.cells[a] < 1 || p.cells[a] > kMaxHighlightCellsPerAxis)
+            throw Error("highlight: cells must be within 1.." + std::to_string(kMaxHighlightCellsPerAxis) +
+                        " per axis (the lattice step reads every lattice line per vertex), got " +
+                        std::to_string(p.cells[a]) + " on axis " + std::to_string(a));
     if (std::size_t(p.cells.x) * p.cells.y * p.cells.z > kMaxCells)
         throw Error("highlight: at most 2^20 cells");
     if (!(std::isfinite(p.low) && std::isfinite(p.high) && p.high > p.low &&
@@ -86,22 +89,24 @@ float line_coordinate(const Lattice& l, std::span<const float> log_scale, glm::i
 }  // namespace
 
 void highlight_lattice(const Lattice& l, std::span<const glm::vec2> state, const HighlightParams& p,
-                       std::vector<glm::vec3>& deformed) {
+                       std::vector<glm::vec3>& deformed, int threads) {
     if (state.size() != l.cell_count()) throw Error("highlight: one state per cell is needed");
     std::vector<float> log_scale(state.size());
     for (std::size_t c = 0; c < state.size(); ++c)
         log_scale[c] = shared::simffd_highlight_log_scale(state[c], p.ramp_time);
     deformed.resize(l.vertex_count());
-    for (int k = 0; k <= l.cells.z; ++k)
-        for (int j = 0; j <= l.cells.y; ++j)
-            for (int i = 0; i <= l.cells.x; ++i) {
-                const glm::ivec3 v(i, j, k);
-                const float x = line_coordinate(l, log_scale, v, 0, p);
-                const float y = line_coordinate(l, log_scale, v, 1, p);
-                const float z = line_coordinate(l, log_scale, v, 2, p);
-                deformed[l.vertex_index(i, j, k)] =
-                    l.frame.origin + x * l.frame.x + y * l.frame.y + z * l.frame.z;
-            }
+    const glm::ivec3 n = l.cells;
+    // One vertex per index, in the kernel's order (highlight_lattice.comp).
+    detail::parallel_for(deformed.size(), threads, 256, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t index = begin; index < end; ++index) {
+            const int w = int(index);
+            const glm::ivec3 v(w % (n.x + 1), (w / (n.x + 1)) % (n.y + 1), w / ((n.x + 1) * (n.y + 1)));
+            const float x = line_coordinate(l, log_scale, v, 0, p);
+            const float y = line_coordinate(l, log_scale, v, 1, p);
+            const float z = line_coordinate(l, log_scale, v, 2, p);
+            deformed[index] = l.frame.origin + x * l.frame.x + y * l.frame.y + z * l.frame.z;
+        }
+    });
 }
 
 // --- The highlight as a model (models.hpp) ---
@@ -164,7 +169,7 @@ const ModelDefinition& highlight_model_definition() {
         },
         .deform = [](const Binding& b, std::span<const glm::vec2> state, const DeformerSettings& s,
                      std::vector<glm::vec3>& deformed) {
-            highlight_lattice(b.lattice, state, s.highlight, deformed);
+            highlight_lattice(b.lattice, state, s.highlight, deformed, s.threads);
         },
     };
     return definition;

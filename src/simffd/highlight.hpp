@@ -21,7 +21,8 @@ namespace simffd {
 // Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
 // not overlap any other access.
 struct HighlightParams {
-    glm::ivec3 cells{8, 8, 8};   // lattice resolution, 1..1024 per axis, at most 2^20 cells
+    glm::ivec3 cells{8, 8, 8};   // lattice resolution, 1..128 per axis (kMaxHighlightCellsPerAxis),
+                                 //   at most 2^20 cells
     float low = 0.0f;            // field values mapped to v̂ = 0 and 1 (clamped outside);
     float high = 1.0f;           //   the field's range over the mesh, high > low
     float gain = 1.0f;           // log-scale range: a cell's scale is e^{g·(v̂ − ½)}, |g| <= 8
@@ -31,6 +32,11 @@ struct HighlightParams {
                                  //   fitted with no padding (DeformerSettings::padding unused,
                                  //   with explicit_frame too)
 };
+
+// The lattice step costs about 4·(n_x + n_y + n_z) reads per lattice vertex (each vertex
+// sums its three lattice lines, docs/design.md §11): ~1.4·10⁹ at 128×128×64, the most this
+// cap allows within 2^20 cells; the default 8³ is ~7·10⁴.
+inline constexpr int kMaxHighlightCellsPerAxis = 128;
 
 // Throws simffd::Error for a parameter out of range.
 SIMFFD_API void validate_highlight_params(const HighlightParams& params);
@@ -44,7 +50,10 @@ SIMFFD_API void highlight_drive(const Lattice& lattice, std::span<const glm::vec
 
 // The deformed lattice from the state (per cell (mean g, clock)): every lattice line is
 // re-spaced by the scales of its edges (simffd_highlight_coordinate), in the lattice frame.
+// The vertices are split between `threads` (0: hardware concurrency); each depends only on
+// the state, so the result does not depend on the thread count.
 SIMFFD_API void highlight_lattice(const Lattice& lattice, std::span<const glm::vec2> state,
-                                  const HighlightParams& params, std::vector<glm::vec3>& deformed);
+                                  const HighlightParams& params, std::vector<glm::vec3>& deformed,
+                                  int threads = 0);
 
 }  // namespace simffd

@@ -4,6 +4,7 @@
 // its rest box.
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -290,6 +291,23 @@ TEST(Highlight, KeepBoundsFitsWithNoPaddingInAnExplicitFrame) {
     }
 }
 
+// The CPU lattice splits its vertices between threads; each depends only on the state.
+TEST(Highlight, LatticeIsIndependentOfTheThreadCount) {
+    const Lattice l = make_lattice(Frame{}, glm::vec3(1.0f, 2.0f, 0.5f), glm::ivec3(9, 7, 5));
+    std::vector<glm::vec2> state(l.cell_count());
+    for (std::size_t c = 0; c < state.size(); ++c) state[c] = glm::vec2(std::sin(0.7f * float(c)), 2.0f);
+    HighlightParams p;
+    p.cells = l.cells;
+    for (bool keep_bounds : {false, true}) {
+        p.keep_bounds = keep_bounds;
+        std::vector<glm::vec3> one, many;
+        highlight_lattice(l, state, p, one, 1);
+        highlight_lattice(l, state, p, many, 4);
+        ASSERT_EQ(one.size(), l.vertex_count());
+        for (std::size_t v = 0; v < one.size(); ++v) ASSERT_EQ(one[v], many[v]) << "vertex " << v;
+    }
+}
+
 TEST(Highlight, BadParametersAreErrors) {
     const Mesh mesh = sphere(8);
     const auto bad = [&](auto change) {
@@ -300,6 +318,23 @@ TEST(Highlight, BadParametersAreErrors) {
     };
     bad([](HighlightParams& p) { p.cells.x = 0; });
     bad([](HighlightParams& p) { p.cells = {1024, 1024, 2}; });
+    bad([](HighlightParams& p) { p.cells = {129, 1, 1}; });  // the per-axis cap bounds the cost
+    bad([](HighlightParams& p) { p.cells = {1, 1, 1024}; });
+    try {
+        HighlightParams p;
+        p.cells = {8, 200, 8};
+        validate_highlight_params(p);
+        ADD_FAILURE() << "200 cells on an axis accepted";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("1..128 per axis"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("on axis 1"), std::string::npos) << e.what();
+    }
+    {
+        HighlightParams p;
+        p.cells = {128, 128, 64};  // the largest lattice the caps allow (2^20 cells)
+        EXPECT_NO_THROW(validate_highlight_params(p));
+    }
+    bad([](HighlightParams& p) { p.ramp_time = 2e4f; });  // past the state's clock cap
     bad([](HighlightParams& p) { p.high = p.low; });
     bad([](HighlightParams& p) { p.low = std::nanf(""); });
     bad([](HighlightParams& p) { p.gain = 9.0f; });
