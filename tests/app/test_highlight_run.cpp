@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "app_test_util.hpp"
+#include "mesh_io.hpp"
 
 namespace {
 
@@ -93,10 +94,20 @@ TEST(AppHighlight, KeepBoundsKeepsTheBoxAndUserMeshesTakeCurvature) {
     const json u = json::parse(test::read_text(dir / "user" / "summary.json"));
     EXPECT_TRUE(u["verify"]["passed"].get<bool>());
     EXPECT_EQ(u["highlight"]["field"], "curvature");
-    // A bad field file: exit 1, and no output directory.
-    std::ofstream(dir / "bad.txt") << "1 2 nan\n";
-    EXPECT_EQ(test::cli({"run", "--mesh", files[0], "--model", "highlight", "--field", (dir / "bad.txt").string(),
-                         "--frames", "2", "-q", "--out", (dir / "bad").string()}), 1);
+    // A bad field file: one value per vertex of the mesh as the app loads it, one of them
+    // NaN, so that only the NaN is wrong: exit 1, a message naming its index, no output.
+    const std::size_t vertices = load_mesh(files[0]).positions.size();
+    const std::size_t bad_index = vertices / 2;
+    {
+        std::ofstream bad(dir / "bad.txt");
+        for (std::size_t v = 0; v < vertices; ++v) bad << (v == bad_index ? "nan" : "0.5") << "\n";
+    }
+    ::testing::internal::CaptureStderr();
+    const int code = test::cli({"run", "--mesh", files[0], "--model", "highlight", "--field",
+                                (dir / "bad.txt").string(), "--frames", "2", "-q", "--out", (dir / "bad").string()});
+    const std::string err = ::testing::internal::GetCapturedStderr();
+    EXPECT_EQ(code, 1);
+    EXPECT_NE(err.find("value " + std::to_string(bad_index) + " is not finite"), std::string::npos) << err;
     EXPECT_FALSE(fs::exists(dir / "bad" / "summary.json"));
 }
 

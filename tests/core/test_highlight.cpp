@@ -101,10 +101,26 @@ TEST(Highlight, HighCellsGrowLowCellsShrink) {
         EXPECT_GT(grown, 8);
         EXPECT_GT(shrunk, 8);
         EXPECT_EQ(d.stats().inverted_tets, 0u);
-        // The mesh follows: its top rose relative to its bottom, it stayed finite.
-        float top = -1e9f, bottom = 1e9f;
-        for (const glm::vec3& p : d.stages().positions) top = std::max(top, p.z), bottom = std::min(bottom, p.z);
-        EXPECT_TRUE(std::isfinite(top) && std::isfinite(bottom));
+        // The mesh follows, and stays finite: free, its top rose relative to its bottom (the
+        // rest sphere spans 2 in z); keeping the bounds its span is the box's, but the grown
+        // top half takes more of it: the rest equator sank below the middle.
+        float top = -1e9f, bottom = 1e9f, equator = 0.0f;
+        int on_equator = 0;
+        for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+            const float pz = d.stages().positions[v].z;
+            top = std::max(top, pz), bottom = std::min(bottom, pz);
+            if (std::abs(mesh.positions[v].z) < 0.05f) equator += pz, ++on_equator;
+        }
+        ASSERT_TRUE(std::isfinite(top) && std::isfinite(bottom));
+        ASSERT_GT(on_equator, 0);
+        equator /= float(on_equator);
+        if (keep_bounds)
+            EXPECT_NEAR(top - bottom, 2.0f, 1e-3f);
+        else
+            EXPECT_GT(top - bottom, 2.0f * 1.1f);
+        EXPECT_LT(equator, 0.5f * (top + bottom) - 0.05f * (top - bottom));
+        std::printf("%s: height %.3f (rest 2), equator %.3f below the middle\n", keep_bounds ? "keep bounds" : "free",
+                    top - bottom, 0.5f * (top + bottom) - equator);
     }
 }
 
