@@ -1,7 +1,9 @@
 // Deformation-based visualisation (paper §7.3, issue 14.4; docs/design.md §11): a per-vertex
 // scalar passed in the temperature channel is averaged onto the cells of an axis-aligned 3D
 // lattice; cells where it is high grow, the rest shrink, eased in over time, optionally
-// inside the rest lattice's bounds.
+// inside the rest lattice's bounds. The pyrolysis channel is not used, but the averaging
+// still drops a triangle with a non-finite value there: pass finite values (zeros, or the
+// field again).
 #pragma once
 
 #include <span>
