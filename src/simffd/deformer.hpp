@@ -80,7 +80,8 @@ struct StageData {
                                             // lattice: 0 (no drive, no state, no faces);
                                             // metal: plastic bend rate (dθx/dt, dθy/dt), the
                                             // match's layout (its risk: metal_risk)
-    std::vector<glm::vec2> state;           // per cell: accumulated bend θ / fold A, same layout
+    std::vector<glm::vec2> state;           // per cell: accumulated bend θ / fold A, same layout;
+                                            // highlight: drive (g, 1), state (mean g, clock)
     std::vector<glm::vec3> lattice_deformed;  // before relaxation
     std::vector<glm::vec3> lattice_relaxed;   // after relaxation
     std::vector<glm::vec3> positions;       // per mesh vertex, world space
