@@ -18,7 +18,8 @@ namespace simffd {
 
 // The relaxation (RelaxParams) runs after this model as after every other: its τ must allow
 // the growth (an edge grows up to e^{g/2}; the built-in scene uses τ = 1.8), or it pulls the
-// grown cells back.
+// grown cells back. With keep_bounds the boundary vertices are pinned, so any τ keeps them
+// on their planes.
 //
 // Thread safety: plain data with no hidden state; concurrent reads are safe, a write must
 // not overlap any other access.
