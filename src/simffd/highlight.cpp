@@ -6,6 +6,7 @@
 #include <string>
 
 #include <simffd/binding.hpp>
+#include <simffd/detail/parallel.hpp>
 #include <simffd/detail/shared_math.hpp>
 #include <simffd/error.hpp>
 #include <simffd/models.hpp>
@@ -16,10 +17,12 @@ namespace shared {
 }  // namespace shared
 
 void validate_highlight_params(const HighlightParams& p) {
+    // The cap bounds the lattice step's cost (highlight.hpp, kMaxHighlightCellsPerAxis).
     for (int a = 0; a < 3; ++a)
-        if (p.cells[a] < 1 || p.cells[a] > kMaxCellsPerAxis)
-            throw Error("highlight: cells must be within 1.." + std::to_string(kMaxCellsPerAxis) +
-                        " per axis, got " + std::to_string(p.cells[a]) + " on axis " + std::to_string(a));
+        if (p.cells[a] < 1 || p.cells[a] > kMaxHighlightCellsPerAxis)
+            throw Error("highlight: cells must be within 1.." + std::to_string(kMaxHighlightCellsPerAxis) +
+                        " per axis (the lattice step reads every lattice line per vertex), got " +
+                        std::to_string(p.cells[a]) + " on axis " + std::to_string(a));
     if (std::size_t(p.cells.x) * p.cells.y * p.cells.z > kMaxCells)
         throw Error("highlight: at most 2^20 cells");
     if (!(std::isfinite(p.low) && std::isfinite(p.high) && p.high > p.low &&
@@ -30,8 +33,9 @@ void validate_highlight_params(const HighlightParams& p) {
     if (!(std::abs(p.gain) <= 8.0f)) throw Error("highlight: gain must be within ±8");
     if (p.radius < 0 || p.radius > 3)
         throw Error("highlight: radius must be within 0..3, got " + std::to_string(p.radius));
-    if (!(std::isfinite(p.ramp_time) && p.ramp_time > 0.0f && p.ramp_time <= 1e6f))
-        throw Error("highlight: ramp_time must be within (0, 1e6] seconds");
+    // The ramp runs on the state's clock, which stops at SIMFFD_STATE_CAP seconds.
+    if (!(std::isfinite(p.ramp_time) && p.ramp_time > 0.0f && p.ramp_time <= shared::SIMFFD_STATE_CAP))
+        throw Error("highlight: ramp_time must be within (0, 1e4] seconds");
 }
 
 void highlight_drive(const Lattice& l, std::span<const glm::vec4> face_values,
@@ -85,25 +89,33 @@ float line_coordinate(const Lattice& l, std::span<const float> log_scale, glm::i
 }  // namespace
 
 void highlight_lattice(const Lattice& l, std::span<const glm::vec2> state, const HighlightParams& p,
-                       std::vector<glm::vec3>& deformed) {
+                       std::vector<glm::vec3>& deformed, int threads) {
     if (state.size() != l.cell_count()) throw Error("highlight: one state per cell is needed");
     std::vector<float> log_scale(state.size());
     for (std::size_t c = 0; c < state.size(); ++c)
         log_scale[c] = shared::simffd_highlight_log_scale(state[c], p.ramp_time);
     deformed.resize(l.vertex_count());
-    for (int k = 0; k <= l.cells.z; ++k)
-        for (int j = 0; j <= l.cells.y; ++j)
-            for (int i = 0; i <= l.cells.x; ++i) {
-                const glm::ivec3 v(i, j, k);
-                const float x = line_coordinate(l, log_scale, v, 0, p);
-                const float y = line_coordinate(l, log_scale, v, 1, p);
-                const float z = line_coordinate(l, log_scale, v, 2, p);
-                deformed[l.vertex_index(i, j, k)] =
-                    l.frame.origin + x * l.frame.x + y * l.frame.y + z * l.frame.z;
-            }
+    const glm::ivec3 n = l.cells;
+    // One vertex per index, in the kernel's order (highlight_lattice.comp).
+    detail::parallel_for(deformed.size(), threads, 256, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t index = begin; index < end; ++index) {
+            const int w = int(index);
+            const glm::ivec3 v(w % (n.x + 1), (w / (n.x + 1)) % (n.y + 1), w / ((n.x + 1) * (n.y + 1)));
+            const float x = line_coordinate(l, log_scale, v, 0, p);
+            const float y = line_coordinate(l, log_scale, v, 1, p);
+            const float z = line_coordinate(l, log_scale, v, 2, p);
+            deformed[index] = l.frame.origin + x * l.frame.x + y * l.frame.y + z * l.frame.z;
+        }
+    });
 }
 
 // --- The highlight as a model (models.hpp) ---
+
+namespace {
+
+float highlight_padding(const DeformerSettings& s) { return s.highlight.keep_bounds ? 0.0f : s.padding; }
+
+}  // namespace
 
 const ModelDefinition& highlight_model_definition() {
     static const ModelDefinition definition{
@@ -111,11 +123,13 @@ const ModelDefinition& highlight_model_definition() {
         .name = "highlight",
         .simulated = true,
         .cells = [](const DeformerSettings& s) { return s.highlight.cells; },
-        // World axes. Keeping the bounds fits tight (padding 0: the fit's 1e-4 floor), so
-        // that the mesh's extreme points lie on the planes the lattice keeps.
+        // World axes (or the explicit frame, make_binding). Keeping the bounds fits tight
+        // (padding 0: the fit's 1e-4 floor), so that the mesh's extreme points lie on the
+        // planes the lattice keeps.
         .fit = [](const MeshView& mesh, const DeformerSettings& s) {
-            return fit_lattice(mesh, Frame{}, s.highlight.cells, s.highlight.keep_bounds ? 0.0f : s.padding);
+            return fit_lattice(mesh, Frame{}, s.highlight.cells, highlight_padding(s));
         },
+        .padding = highlight_padding,
         .face_count = [](const Lattice& l) { return l.cell_count(); },
         // Faces are the cells: a triangle belongs to the cell holding its centroid.
         .face_of_triangle = [](const Lattice& l, glm::vec3 centroid, glm::vec3) {
@@ -125,8 +139,18 @@ const ModelDefinition& highlight_model_definition() {
             const int k = std::clamp(int(std::floor(g.z)), 0, l.cells.z - 1);
             return long(l.cell_index(i, j, k));
         },
-        .pinned = [](const Lattice& l, const DeformerSettings&) {
-            return std::vector<std::uint8_t>(l.vertex_count(), 0);  // nothing is held
+        // Keeping the bounds holds the boundary vertices: the lattice kernel puts them on
+        // the rest planes exactly, and the relaxation (any τ) must not pull them off.
+        // Free: nothing is held.
+        .pinned = [](const Lattice& l, const DeformerSettings& s) {
+            std::vector<std::uint8_t> pinned(l.vertex_count(), 0);
+            if (!s.highlight.keep_bounds) return pinned;
+            for (int k = 0; k <= l.cells.z; ++k)
+                for (int j = 0; j <= l.cells.y; ++j)
+                    for (int i = 0; i <= l.cells.x; ++i)
+                        if (i == 0 || j == 0 || k == 0 || i == l.cells.x || j == l.cells.y || k == l.cells.z)
+                            pinned[l.vertex_index(i, j, k)] = 1;
+            return pinned;
         },
         .pivots = [](const Lattice& l) {  // unused by the kernel; the cell centres, as the sheet
             std::vector<glm::vec3> pivots;
@@ -138,11 +162,14 @@ const ModelDefinition& highlight_model_definition() {
         .cell_data = nullptr,
         .drive = [](const Binding& b, std::span<const glm::vec4> faces, const DeformerSettings& s,
                     std::vector<glm::vec2>& drive) { highlight_drive(b.lattice, faces, s.highlight, drive); },
-        // state += (g, 1)·dt: no clamp beyond the shared state cap.
+        // Not the generic integrals: (running mean of g, clock), simffd_highlight_accumulate.
         .accumulation = [](const Lattice&, const DeformerSettings&) { return Accumulation{}; },
+        .accumulate = [](glm::vec2 state, glm::vec2 drive, float dt) {
+            return shared::simffd_highlight_accumulate(state, drive.x, dt);
+        },
         .deform = [](const Binding& b, std::span<const glm::vec2> state, const DeformerSettings& s,
                      std::vector<glm::vec3>& deformed) {
-            highlight_lattice(b.lattice, state, s.highlight, deformed);
+            highlight_lattice(b.lattice, state, s.highlight, deformed, s.threads);
         },
     };
     return definition;

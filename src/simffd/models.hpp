@@ -40,6 +40,9 @@ struct ModelDefinition {
     // The lattice fitted in the model's own frame (settings.explicit_frame is handled by
     // make_binding).
     Lattice (*fit)(const MeshView& mesh, const DeformerSettings& settings);
+    // Optional: the padding fit_lattice uses, for make_binding's explicit-frame fit as for
+    // `fit` (the highlight keeping its bounds fits with none); null = settings.padding.
+    float (*padding)(const DeformerSettings& settings) = nullptr;
     // Proxy faces of this lattice, and the face of one triangle (-1: not mapped).
     std::size_t (*face_count)(const Lattice& lattice);
     long (*face_of_triangle)(const Lattice& lattice, glm::vec3 centroid, glm::vec3 unit_normal);
@@ -57,6 +60,10 @@ struct ModelDefinition {
     void (*drive)(const Binding& binding, std::span<const glm::vec4> face_values,
                   const DeformerSettings& settings, std::vector<glm::vec2>& drive);
     Accumulation (*accumulation)(const Lattice& lattice, const DeformerSettings& settings);
+    // Optional: one cell's next state from its state, drive and dt, for a model whose state
+    // is not two independently clamped integrals (the highlight's running mean and clock);
+    // null = the generic simffd_accumulate/simffd_limit_bend with `accumulation`.
+    glm::vec2 (*accumulate)(glm::vec2 state, glm::vec2 drive, float dt) = nullptr;
     // The deformed lattice from the accumulated state; `deformed` holds the previous step's
     // lattice on entry (the rest lattice after reset), for models that warm-start.
     void (*deform)(const Binding& binding, std::span<const glm::vec2> state,

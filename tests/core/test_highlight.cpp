@@ -4,12 +4,17 @@
 // its rest box.
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include <simffd/detail/shared_math.hpp>
 
 #include "test_util.hpp"
+
+namespace simffd::shared {
+#include "highlight_shared.glsl"
+}  // namespace simffd::shared
 
 namespace {
 
@@ -96,10 +101,26 @@ TEST(Highlight, HighCellsGrowLowCellsShrink) {
         EXPECT_GT(grown, 8);
         EXPECT_GT(shrunk, 8);
         EXPECT_EQ(d.stats().inverted_tets, 0u);
-        // The mesh follows: its top rose relative to its bottom, it stayed finite.
-        float top = -1e9f, bottom = 1e9f;
-        for (const glm::vec3& p : d.stages().positions) top = std::max(top, p.z), bottom = std::min(bottom, p.z);
-        EXPECT_TRUE(std::isfinite(top) && std::isfinite(bottom));
+        // The mesh follows, and stays finite: free, its top rose relative to its bottom (the
+        // rest sphere spans 2 in z); keeping the bounds its span is the box's, but the grown
+        // top half takes more of it: the rest equator sank below the middle.
+        float top = -1e9f, bottom = 1e9f, equator = 0.0f;
+        int on_equator = 0;
+        for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+            const float pz = d.stages().positions[v].z;
+            top = std::max(top, pz), bottom = std::min(bottom, pz);
+            if (std::abs(mesh.positions[v].z) < 0.05f) equator += pz, ++on_equator;
+        }
+        ASSERT_TRUE(std::isfinite(top) && std::isfinite(bottom));
+        ASSERT_GT(on_equator, 0);
+        equator /= float(on_equator);
+        if (keep_bounds)
+            EXPECT_NEAR(top - bottom, 2.0f, 1e-3f);
+        else
+            EXPECT_GT(top - bottom, 2.0f * 1.1f);
+        EXPECT_LT(equator, 0.5f * (top + bottom) - 0.05f * (top - bottom));
+        std::printf("%s: height %.3f (rest 2), equator %.3f below the middle\n", keep_bounds ? "keep bounds" : "free",
+                    top - bottom, 0.5f * (top + bottom) - equator);
     }
 }
 
@@ -122,6 +143,39 @@ TEST(Highlight, GrowthEasesInOverTheRampAndThenHolds) {
     EXPECT_LT(lift[0], lift[1] - lift[0]);
     // Past the ramp a static field holds still.
     for (int s = 4; s < 8; ++s) EXPECT_NEAR(lift[s], lift[3], 1e-5f) << "step " << s;
+}
+
+// The state's clock stops at SIMFFD_STATE_CAP (10⁴ s); the shown scale must not drift
+// when it does: neither over-grow (a sum still growing over a stopped clock) nor fade (a
+// sum capped before the clock, |g| > 1). Steps of 1000 s pass the cap after 10 steps.
+TEST(Highlight, ShownScaleHoldsPastTheStateCap) {
+    const Mesh mesh = sphere(16);
+    for (float gain : {1.5f, 6.0f}) {  // |g| up to 0.75 and up to 3
+        SCOPED_TRACE("gain " + std::to_string(gain));
+        DeformerSettings s = highlight_settings();
+        s.highlight.gain = gain;
+        CpuDeformer d(mesh.view(), s);
+        const std::vector<float> z = heights(mesh);
+        d.step(view(z), 1000.0f);  // past the 1 s ramp at once
+        const std::vector<glm::vec3> held = d.stages().lattice_relaxed;
+        const float size = lattice_size(d.binding().lattice);
+        float worst_scale = 0.0f, worst_target = 0.0f;
+        for (int k = 0; k < 30; ++k) {
+            d.step(view(z), 1000.0f);
+            EXPECT_LE(d.stages().state[0].y, 1.0e4f);  // the clock stopped at the cap
+            ASSERT_LT(max_dist(d.stages().lattice_relaxed, held), 1e-6f * size) << "step " << k;
+        }
+        // The shown log-scale of every cell is its target g.
+        for (std::size_t c = 0; c < d.stages().state.size(); ++c) {
+            const float shown = shared::simffd_highlight_log_scale(d.stages().state[c], s.highlight.ramp_time);
+            const float target = d.stages().drive[c].x;
+            EXPECT_NEAR(shown, target, 1e-6f * gain) << "cell " << c;
+            worst_scale = std::max(worst_scale, std::abs(shown - target));
+            worst_target = std::max(worst_target, std::abs(target));
+        }
+        EXPECT_GT(worst_target, 0.3f * gain);  // the field does drive the cells
+        std::printf("gain %.1f: after 3.1e4 s, max |shown - target| log-scale %.3g\n", gain, worst_scale);
+    }
 }
 
 TEST(Highlight, MidRangeFieldIsNeutralAndLowFieldShrinksUniformly) {
@@ -174,45 +228,100 @@ TEST(Highlight, CellsWithoutSurfaceNearbyAreNeutral) {
 }
 
 TEST(Highlight, KeepBoundsKeepsTheLatticeOnItsPlanesAndTheMeshInItsBox) {
-    const Mesh mesh = sphere(24);
-    CpuDeformer d(mesh.view(), highlight_settings(true));
-    const std::vector<float> z = heights(mesh);
-    for (int s = 0; s < 6; ++s) d.step(view(z), 0.25f);
-    const Lattice& l = d.binding().lattice;
-    const std::vector<glm::vec3>& x = d.stages().lattice_relaxed;
-    const std::vector<glm::vec3>& r = d.binding().rest_lattice;
-    const float size = lattice_size(l);
-    // Boundary vertices stay on their planes (only tangential motion): 1e-6 of the size.
-    for (int k = 0; k <= l.cells.z; ++k)
-        for (int j = 0; j <= l.cells.y; ++j)
-            for (int i = 0; i <= l.cells.x; ++i) {
-                const std::size_t v = l.vertex_index(i, j, k);
-                const glm::ivec3 g(i, j, k);
-                for (int a = 0; a < 3; ++a)
-                    if (g[a] == 0 || g[a] == l.cells[a]) {
-                        EXPECT_NEAR(x[v][a], r[v][a], 1e-6f * size) << v;
-                    }
+    for (bool default_relax : {false, true}) {
+        // The default relaxation (τ = 0.1) is far below the growth: without the boundary pinned
+        // it would pull boundary vertices off their planes.
+        SCOPED_TRACE(default_relax ? "default RelaxParams" : "tau 10");
+        const Mesh mesh = sphere(24);
+        DeformerSettings settings = highlight_settings(true);
+        if (default_relax) settings.relax = RelaxParams{};
+        CpuDeformer d(mesh.view(), settings);
+        const std::vector<float> z = heights(mesh);
+        for (int s = 0; s < 6; ++s) d.step(view(z), 0.25f);
+        const Lattice& l = d.binding().lattice;
+        const std::vector<glm::vec3>& x = d.stages().lattice_relaxed;
+        const std::vector<glm::vec3>& r = d.binding().rest_lattice;
+        const float size = lattice_size(l);
+        // Boundary vertices stay on their planes (only tangential motion): 1e-6 of the size.
+        for (int k = 0; k <= l.cells.z; ++k)
+            for (int j = 0; j <= l.cells.y; ++j)
+                for (int i = 0; i <= l.cells.x; ++i) {
+                    const std::size_t v = l.vertex_index(i, j, k);
+                    const glm::ivec3 g(i, j, k);
+                    for (int a = 0; a < 3; ++a)
+                        if (g[a] == 0 || g[a] == l.cells[a]) {
+                            EXPECT_NEAR(x[v][a], r[v][a], 1e-6f * size) << v;
+                        }
+                }
+        // The lattice moved inside (it is no identity) ...
+        EXPECT_GT(max_dist(x, r), 0.05f * size);
+        // ... and the mesh's box stays the rest box: the lattice is fitted with no padding (the
+        // fit's floor, 1e-4 of the largest extent), so the extreme points lie next to the
+        // planes; the box moves by less than that floor on every side.
+        glm::vec3 lo(1e9f), hi(-1e9f), rlo(1e9f), rhi(-1e9f);
+        for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+            lo = glm::min(lo, d.stages().positions[v]), hi = glm::max(hi, d.stages().positions[v]);
+            rlo = glm::min(rlo, mesh.positions[v]), rhi = glm::max(rhi, mesh.positions[v]);
+        }
+        const float floor_pad = 1e-4f * 2.0f;  // the sphere's largest extent is 2
+        float worst = 0.0f;
+        for (int a = 0; a < 3; ++a) {
+            EXPECT_LE(std::abs(lo[a] - rlo[a]), floor_pad) << "axis " << a;
+            EXPECT_LE(std::abs(hi[a] - rhi[a]), floor_pad) << "axis " << a;
+            worst = std::max({worst, std::abs(lo[a] - rlo[a]), std::abs(hi[a] - rhi[a])});
+        }
+        std::printf("keep bounds: max mesh bounds change %.3g of the extent; lattice moved %.3g of its size\n",
+                    worst / 2.0f, max_dist(x, r) / size);
+        EXPECT_EQ(d.stats().inverted_tets, 0u);
+    }
+}
+
+// With an explicit frame make_binding fits the lattice itself; keep_bounds must still fit
+// with no padding (the model's padding hook), so the mesh touches the planes it keeps.
+TEST(Highlight, KeepBoundsFitsWithNoPaddingInAnExplicitFrame) {
+    const Mesh mesh = sphere(16, glm::vec3(0.5f, -0.25f, 2.0f));
+    for (bool keep_bounds : {false, true}) {
+        SCOPED_TRACE(keep_bounds ? "keep bounds" : "free");
+        DeformerSettings s = highlight_settings(keep_bounds);
+        s.padding = 0.05f;
+        s.explicit_frame = true;
+        const float c = std::cos(0.3f), sn = std::sin(0.3f);
+        s.frame.x = glm::vec3(c, sn, 0.0f), s.frame.y = glm::vec3(-sn, c, 0.0f);  // turned about z
+        const Binding b = make_binding(mesh.view(), s);
+        const Lattice& l = b.lattice;
+        EXPECT_LT(glm::length(l.frame.x - s.frame.x), 1e-6f);  // the explicit frame is used
+        // The mesh's box in the lattice frame, and the gap to the lattice on every side.
+        const glm::vec3 axes[3] = {l.frame.x, l.frame.y, l.frame.z};
+        glm::vec3 lo(1e9f), hi(-1e9f);
+        for (const glm::vec3& p : mesh.positions)
+            for (int a = 0; a < 3; ++a) {
+                const float t = glm::dot(p - l.frame.origin, axes[a]);
+                lo[a] = std::min(lo[a], t), hi[a] = std::max(hi[a], t);
             }
-    // The lattice moved inside (it is no identity) ...
-    EXPECT_GT(max_dist(x, r), 0.05f * size);
-    // ... and the mesh's box stays the rest box: the lattice is fitted with no padding (the
-    // fit's floor, 1e-4 of the largest extent), so the extreme points lie next to the
-    // planes; the box moves by less than that floor on every side.
-    glm::vec3 lo(1e9f), hi(-1e9f), rlo(1e9f), rhi(-1e9f);
-    for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
-        lo = glm::min(lo, d.stages().positions[v]), hi = glm::max(hi, d.stages().positions[v]);
-        rlo = glm::min(rlo, mesh.positions[v]), rhi = glm::max(rhi, mesh.positions[v]);
+        const glm::vec3 size = hi - lo;
+        const float gap = (keep_bounds ? 1e-4f : s.padding) * std::max({size.x, size.y, size.z});
+        for (int a = 0; a < 3; ++a) {  // the fit's floor (1e-4) with keep_bounds, else the padding
+            EXPECT_NEAR(lo[a], gap, 1e-2f * gap) << "axis " << a;
+            EXPECT_NEAR(l.extent[a] - hi[a], gap, 1e-2f * gap) << "axis " << a;
+        }
     }
-    const float floor_pad = 1e-4f * 2.0f;  // the sphere's largest extent is 2
-    float worst = 0.0f;
-    for (int a = 0; a < 3; ++a) {
-        EXPECT_LE(std::abs(lo[a] - rlo[a]), floor_pad) << "axis " << a;
-        EXPECT_LE(std::abs(hi[a] - rhi[a]), floor_pad) << "axis " << a;
-        worst = std::max({worst, std::abs(lo[a] - rlo[a]), std::abs(hi[a] - rhi[a])});
+}
+
+// The CPU lattice splits its vertices between threads; each depends only on the state.
+TEST(Highlight, LatticeIsIndependentOfTheThreadCount) {
+    const Lattice l = make_lattice(Frame{}, glm::vec3(1.0f, 2.0f, 0.5f), glm::ivec3(9, 7, 5));
+    std::vector<glm::vec2> state(l.cell_count());
+    for (std::size_t c = 0; c < state.size(); ++c) state[c] = glm::vec2(std::sin(0.7f * float(c)), 2.0f);
+    HighlightParams p;
+    p.cells = l.cells;
+    for (bool keep_bounds : {false, true}) {
+        p.keep_bounds = keep_bounds;
+        std::vector<glm::vec3> one, many;
+        highlight_lattice(l, state, p, one, 1);
+        highlight_lattice(l, state, p, many, 4);
+        ASSERT_EQ(one.size(), l.vertex_count());
+        for (std::size_t v = 0; v < one.size(); ++v) ASSERT_EQ(one[v], many[v]) << "vertex " << v;
     }
-    std::printf("keep bounds: max mesh bounds change %.3g of the extent; lattice moved %.3g of its size\n",
-                worst / 2.0f, max_dist(x, r) / size);
-    EXPECT_EQ(d.stats().inverted_tets, 0u);
 }
 
 TEST(Highlight, BadParametersAreErrors) {
@@ -225,6 +334,23 @@ TEST(Highlight, BadParametersAreErrors) {
     };
     bad([](HighlightParams& p) { p.cells.x = 0; });
     bad([](HighlightParams& p) { p.cells = {1024, 1024, 2}; });
+    bad([](HighlightParams& p) { p.cells = {129, 1, 1}; });  // the per-axis cap bounds the cost
+    bad([](HighlightParams& p) { p.cells = {1, 1, 1024}; });
+    try {
+        HighlightParams p;
+        p.cells = {8, 200, 8};
+        validate_highlight_params(p);
+        ADD_FAILURE() << "200 cells on an axis accepted";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("1..128 per axis"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("on axis 1"), std::string::npos) << e.what();
+    }
+    {
+        HighlightParams p;
+        p.cells = {128, 128, 64};  // the largest lattice the caps allow (2^20 cells)
+        EXPECT_NO_THROW(validate_highlight_params(p));
+    }
+    bad([](HighlightParams& p) { p.ramp_time = 2e4f; });  // past the state's clock cap
     bad([](HighlightParams& p) { p.high = p.low; });
     bad([](HighlightParams& p) { p.low = std::nanf(""); });
     bad([](HighlightParams& p) { p.gain = 9.0f; });
