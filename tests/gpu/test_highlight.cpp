@@ -40,9 +40,9 @@ void run_highlight_parity(const std::shared_ptr<vk::Context>& ctx, bool keep_bou
     s.model = Model::highlight;
     s.highlight = {.cells = {10, 3, 3}, .low = -2.0f, .high = 2.0f, .gain = 2.0f, .radius = 1,
                    .ramp_time = 0.3f, .keep_bounds = keep_bounds};
-    // Below the growth, so the relaxation has springs to act on, and away from a spring's
-    // threshold: at τ = 0.3 one keep-bounds spring sits at 1 + τ and the end-to-end error
-    // jumps to 3e-4 (design §10: relaxation is not continuous in its input).
+    // Below the growth, so the relaxation has springs to act on. Measured on lavapipe: at
+    // τ = 0.2 and 0.4 both modes end to end within 2e-6 (keep bounds), at τ = 0.3 keep bounds
+    // jumps to 3.2e-4 — relaxation is not continuous in its input (design §10).
     s.relax.tau = 0.2f;
     s.relax.iterations = 8;
     s.normals = normals;
