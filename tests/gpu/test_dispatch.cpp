@@ -211,5 +211,62 @@ TEST_F(Dispatch, StatsReadOnlyCompletedSteps) {
     vkDestroyCommandPool(ctx_->device(), pool, nullptr);
 }
 
+// Three steps recorded before any has run, their command buffers then submitted one at a
+// time: each record() reuses one of two stats slots, so the third shares the first's. After
+// each submission stats() answers that step's values — the first step's are never taken for
+// the third's (the record number in a slot is written by the GPU, not by record()).
+TEST_F(Dispatch, StatsFollowEachCompletedStepWithThreeRecordsInFlight) {
+    const Mesh mesh = make_sheet(2000);
+    DeformerSettings s = bench_like(Model::sheet);
+    s.relax.tau = 0.01f;
+    vk::VulkanDeformer gpu(ctx_, mesh.view(), s);
+    vk::VulkanDeformer twin(ctx_, mesh.view(), s);
+    const Fields f = burn_fields(mesh.positions, [](glm::vec3 p) { return p.x + p.z / 0.01f; }, 4, 5u);
+    std::vector<StepStats> want;
+    for (int i = 0; i < 3; ++i) {
+        twin.step(f.view(), 0.5f);
+        want.push_back(twin.stats());
+    }
+    // Premise: the three steps' stats differ, so a stale slot would be seen.
+    ASSERT_NE(want[0].max_stretch_before, want[2].max_stretch_before);
+    ASSERT_NE(want[1].max_stretch_before, want[2].max_stretch_before);
+
+    VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+    pool_info.queueFamilyIndex = ctx_->queue_family_index();
+    VkCommandPool pool = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreateCommandPool(ctx_->device(), &pool_info, nullptr, &pool), VK_SUCCESS);
+    VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+    alloc.commandPool = pool;
+    alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+    alloc.commandBufferCount = 3;
+    VkCommandBuffer cmds[3] = {};
+    ASSERT_EQ(vkAllocateCommandBuffers(ctx_->device(), &alloc, cmds), VK_SUCCESS);
+    gpu.upload_fields(f.view());
+    for (VkCommandBuffer cmd : cmds) {
+        VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+        ASSERT_EQ(vkBeginCommandBuffer(cmd, &begin), VK_SUCCESS);
+        gpu.record(cmd, 0.5f);
+        ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
+    }
+    VkFenceCreateInfo fence_info{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+    VkFence fence = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreateFence(ctx_->device(), &fence_info, nullptr, &fence), VK_SUCCESS);
+    for (int i = 0; i < 3; ++i) {
+        SCOPED_TRACE("after step " + std::to_string(i + 1));
+        VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+        submit.commandBufferCount = 1;
+        submit.pCommandBuffers = &cmds[i];
+        ASSERT_EQ(vkResetFences(ctx_->device(), 1, &fence), VK_SUCCESS);
+        ASSERT_EQ(vkQueueSubmit(ctx_->queue(), 1, &submit, fence), VK_SUCCESS);
+        ASSERT_EQ(vkWaitForFences(ctx_->device(), 1, &fence, VK_TRUE, UINT64_MAX), VK_SUCCESS);
+        const StepStats got = gpu.stats();
+        EXPECT_EQ(got.max_stretch_before, want[i].max_stretch_before);
+        EXPECT_EQ(got.max_stretch_after, want[i].max_stretch_after);
+        EXPECT_EQ(got.inverted_tets, want[i].inverted_tets);
+    }
+    vkDestroyFence(ctx_->device(), fence, nullptr);
+    vkDestroyCommandPool(ctx_->device(), pool, nullptr);
+}
+
 }  // namespace
 }  // namespace simffd::gpu_test

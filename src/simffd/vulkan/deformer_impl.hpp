@@ -39,6 +39,8 @@ static_assert(sizeof(glm::vec3) == kMapPointBytes, "query points are tightly pac
 // after apply.
 inline constexpr std::uint32_t kTimestampCount = 5;
 inline constexpr VkDeviceSize kStatsSlotBytes = 256;  // one stats() slot of stats_readback
+// Where in a slot the GPU writes the number of the record() that filled it (a uint64).
+inline constexpr VkDeviceSize kStatsRecordOffset = 128;
 
 inline constexpr VkBufferUsageFlags kStorage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
                                         VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
@@ -122,12 +124,14 @@ struct VulkanDeformer::Impl {
     Buffer field_staging, fields;  // host fields: staging → device, both arrays in one buffer
     VkDeviceSize pyrolysis_offset = 0;  // of the pyrolysis array within field_staging/fields
     Buffer stats;                       // written by stats.comp
-    // stats() reads only completed steps: each record() copies `stats` into the next of two
-    // host-visible slots and then sets that slot's event; stats() takes the newest slot
-    // whose event is set (and still set after the read), else the last values it returned.
+    // stats() reads only completed steps: each record() copies `stats` and its own record
+    // number into the next of two host-visible slots and then sets that slot's event;
+    // stats() takes the newest slot whose event is set (and still set after the read) and
+    // whose GPU-written number is newer than the last it returned, else those last values.
+    // The number comes from the GPU, so a slot filled by an older record() that was still in
+    // flight when a later one reused the slot is read as that older step, never as the later.
     Buffer stats_readback;
     std::array<detail::Event, 2> stats_events;
-    std::array<std::uint64_t, 2> stats_slot_record{};  // which record() filled each slot
     std::uint64_t records = 0;                          // record() calls so far
     mutable StepStats last_stats;
     mutable std::uint64_t last_stats_record = 0;

@@ -207,24 +207,24 @@ void VulkanDeformer::read_stages(StageData& out) {
 
 StepStats VulkanDeformer::stats() const {
     const Impl& m = *impl_;
-    // The newest slot first; a slot counts once its event is set, and its values only if
-    // the event is still set after they were copied (a later record() did not reuse it).
-    const std::size_t newest = (m.records + 1) % 2;
-    for (std::size_t slot : {newest, 1 - newest}) {
-        const std::uint64_t record = m.stats_slot_record[slot];
-        if (record <= m.last_stats_record) continue;
+    // A slot counts once its event is set, and its values only if the event is still set
+    // after they were copied (a later record() did not start reusing it); of the two, the
+    // one whose GPU-written record number is the newest, if newer than the last returned.
+    for (std::size_t slot = 0; slot < m.stats_events.size(); ++slot) {
         if (vkGetEventStatus(m.device, m.stats_events[slot].get()) != VK_EVENT_SET) continue;
+        const char* base = static_cast<const char*>(m.stats_readback.mapped()) + slot * kStatsSlotBytes;
+        std::uint64_t record = 0;
         std::uint32_t words[gpu::SIMFFD_STAT_COUNT];
-        std::memcpy(words, static_cast<const char*>(m.stats_readback.mapped()) + slot * kStatsSlotBytes,
-                    sizeof words);
+        std::memcpy(&record, base + kStatsRecordOffset, sizeof record);
+        std::memcpy(words, base, sizeof words);
         if (vkGetEventStatus(m.device, m.stats_events[slot].get()) != VK_EVENT_SET) continue;
+        if (record <= m.last_stats_record) continue;
         StepStats s;
         std::memcpy(&s.max_stretch_before, &words[gpu::SIMFFD_STAT_MAX_STRETCH_BEFORE], sizeof(float));
         std::memcpy(&s.max_stretch_after, &words[gpu::SIMFFD_STAT_MAX_STRETCH_AFTER], sizeof(float));
         s.inverted_tets = words[gpu::SIMFFD_STAT_INVERTED_TETS];
         m.last_stats = s;
         m.last_stats_record = record;
-        break;
     }
     return m.last_stats;
 }

@@ -386,8 +386,8 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     m.record_apply(cmd);
     timestamp(4);
     detail::barrier_compute_to_transfer_and_host(cmd);
-    // The stats into this record's slot, then its event: stats() reads only a set slot (a
-    // read that overlaps the reset below sees it on its second look and is dropped).
+    // The stats and this record's number into its slot, then its event: stats() reads only a
+    // set slot (a read that overlaps the reset below sees it on its second look and is dropped).
     const std::size_t slot = m.records % 2;
     vkCmdResetEvent(cmd, m.stats_events[slot].get(), VK_PIPELINE_STAGE_TRANSFER_BIT);
     vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT,
@@ -395,6 +395,9 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
     const VkBufferCopy stats_region{0, slot * kStatsSlotBytes,
                                     gpu::SIMFFD_STAT_COUNT * sizeof(std::uint32_t)};
     vkCmdCopyBuffer(cmd, m.stats.handle(), m.stats_readback.handle(), 1, &stats_region);
+    const std::uint64_t record = ++m.records;
+    vkCmdUpdateBuffer(cmd, m.stats_readback.handle(), slot * kStatsSlotBytes + kStatsRecordOffset,
+                      sizeof record, &record);
     VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
     to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
@@ -402,7 +405,6 @@ void VulkanDeformer::record(VkCommandBuffer cmd, float dt) {
                          VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1,
                          &to_host, 0, nullptr, 0, nullptr);
     vkCmdSetEvent(cmd, m.stats_events[slot].get(), VK_PIPELINE_STAGE_TRANSFER_BIT);
-    m.stats_slot_record[slot] = ++m.records;
     m.timings_pending = m.timestamps.get() != VK_NULL_HANDLE;
 }
 
