@@ -61,46 +61,40 @@ TEST(Scene, PartialFileStartsFromTheBuiltinOfItsModel) {
     EXPECT_EQ(s.deformer.sheet.max_fold, builtin_scene("sheet").deformer.sheet.max_fold);
 }
 
+// The message scene_from_json throws for `text`, or "no error".
+std::string scene_error(const char* text) {
+    try {
+        scene_from_json(json::parse(text));
+    } catch (const Error& e) {
+        return std::string(e.what());
+    }
+    return std::string("no error");
+}
+
 TEST(Scene, ErrorsNameTheKey) {
-    auto message = [](const char* text) {
-        try {
-            scene_from_json(json::parse(text));
-        } catch (const Error& e) {
-            return std::string(e.what());
-        }
-        return std::string("no error");
-    };
-    EXPECT_NE(message(R"({"burn": {"plume_radiuss": 1}})").find("burn.plume_radiuss"), std::string::npos);
-    EXPECT_NE(message(R"({"run": {"frames": "ten"}})").find("run.frames"), std::string::npos);
-    EXPECT_NE(message(R"({"model": "cube"})").find("model"), std::string::npos);
-    EXPECT_NE(message(R"({"deformer": {"match": {"anchor": "left"}}})").find("deformer.match.anchor"),
+    EXPECT_NE(scene_error(R"({"burn": {"plume_radiuss": 1}})").find("burn.plume_radiuss"), std::string::npos);
+    EXPECT_NE(scene_error(R"({"run": {"frames": "ten"}})").find("run.frames"), std::string::npos);
+    EXPECT_NE(scene_error(R"({"model": "cube"})").find("model"), std::string::npos);
+    EXPECT_NE(scene_error(R"({"deformer": {"match": {"anchor": "left"}}})").find("deformer.match.anchor"),
               std::string::npos);
-    EXPECT_NE(message(R"({"run": {"frames": 0}})").find("run.frames"), std::string::npos);
-    EXPECT_NE(message(R"([1, 2])").find("object"), std::string::npos);
+    EXPECT_NE(scene_error(R"({"run": {"frames": 0}})").find("run.frames"), std::string::npos);
+    EXPECT_NE(scene_error(R"([1, 2])").find("object"), std::string::npos);
 }
 
 // Model and burn settings that do not go together are refused, naming the keys: a metal bar
 // that burns like wood, and ignition.auto (the end of a bar, a sheet's corner) with a torch
 // that is a world point (burn.heating_only), which would silently ignore it.
 TEST(Scene, ModelAndBurnCombinationsAreChecked) {
-    auto message = [](const char* text) {
-        try {
-            scene_from_json(json::parse(text));
-        } catch (const Error& e) {
-            return std::string(e.what());
-        }
-        return std::string("no error");
-    };
-    const std::string burns = message(R"({"model": "metal", "burn": {"heating_only": false}})");
+    const std::string burns = scene_error(R"({"model": "metal", "burn": {"heating_only": false}})");
     EXPECT_NE(burns.find("model metal needs burn.heating_only true"), std::string::npos) << burns;
     for (const char* text : {R"({"model": "metal", "ignition": {"auto": true}})",
                              R"({"model": "match", "burn": {"heating_only": true}})",
                              R"({"model": "sheet", "burn": {"heating_only": true}, "ignition": {"auto": true}})"}) {
-        const std::string m = message(text);
+        const std::string m = scene_error(text);
         EXPECT_NE(m.find("ignition.auto must be false with burn.heating_only"), std::string::npos) << text << ": " << m;
     }
-    EXPECT_EQ(message(R"({"model": "metal"})"), "no error");
-    EXPECT_EQ(message(R"({"model": "match", "burn": {"heating_only": true}, "ignition": {"auto": false}})"),
+    EXPECT_EQ(scene_error(R"({"model": "metal"})"), "no error");
+    EXPECT_EQ(scene_error(R"({"model": "match", "burn": {"heating_only": true}, "ignition": {"auto": false}})"),
               "no error");
     Scene s = builtin_scene("metal");
     s.burn.heating_only = false;

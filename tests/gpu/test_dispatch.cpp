@@ -157,6 +157,27 @@ TEST_F(Dispatch, UsesTheCallersPipelineCache) {
     vkDestroyPipelineCache(ctx_->device(), cache, nullptr);
 }
 
+// A caller's own command pool and primary command buffers on the context's queue family
+// (what a renderer recording VulkanDeformer::record() into its frame would hold).
+struct CallerCommands {
+    VkDevice device = VK_NULL_HANDLE;
+    VkCommandPool pool = VK_NULL_HANDLE;
+    std::vector<VkCommandBuffer> buffers;
+    CallerCommands(const vk::Context& ctx, std::uint32_t count) : device(ctx.device()), buffers(count) {
+        VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+        pool_info.queueFamilyIndex = ctx.queue_family_index();
+        if (vkCreateCommandPool(device, &pool_info, nullptr, &pool) != VK_SUCCESS)
+            throw Error("vkCreateCommandPool");
+        VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+        alloc.commandPool = pool;
+        alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+        alloc.commandBufferCount = count;
+        if (vkAllocateCommandBuffers(device, &alloc, buffers.data()) != VK_SUCCESS)
+            throw Error("vkAllocateCommandBuffers");
+    }
+    ~CallerCommands() { vkDestroyCommandPool(device, pool, nullptr); }
+};
+
 // stats() never reads a step that has not run: recorded but not yet submitted, it still
 // answers the previous step's; once the caller's submission completes, the new one's.
 TEST_F(Dispatch, StatsReadOnlyCompletedSteps) {
@@ -173,16 +194,8 @@ TEST_F(Dispatch, StatsReadOnlyCompletedSteps) {
     const StepStats first = gpu.stats();
     EXPECT_GT(first.max_stretch_before, 1.0f);
 
-    VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-    pool_info.queueFamilyIndex = ctx_->queue_family_index();
-    VkCommandPool pool = VK_NULL_HANDLE;
-    ASSERT_EQ(vkCreateCommandPool(ctx_->device(), &pool_info, nullptr, &pool), VK_SUCCESS);
-    VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-    alloc.commandPool = pool;
-    alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-    alloc.commandBufferCount = 1;
-    VkCommandBuffer cmd = VK_NULL_HANDLE;
-    ASSERT_EQ(vkAllocateCommandBuffers(ctx_->device(), &alloc, &cmd), VK_SUCCESS);
+    CallerCommands own(*ctx_, 1);
+    VkCommandBuffer cmd = own.buffers[0];
     VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
     ASSERT_EQ(vkBeginCommandBuffer(cmd, &begin), VK_SUCCESS);
     const Fields f2 = burn_fields(mesh.positions, [](glm::vec3 p) { return p.z / 0.11f; }, 9, 5u);
@@ -208,7 +221,6 @@ TEST_F(Dispatch, StatsReadOnlyCompletedSteps) {
     EXPECT_EQ(done.inverted_tets, want.inverted_tets);
     EXPECT_NE(done.max_stretch_before, first.max_stretch_before);
     vkDestroyFence(ctx_->device(), fence, nullptr);
-    vkDestroyCommandPool(ctx_->device(), pool, nullptr);
 }
 
 // Three steps recorded before any has run, their command buffers then submitted one at a
@@ -231,16 +243,8 @@ TEST_F(Dispatch, StatsFollowEachCompletedStepWithThreeRecordsInFlight) {
     ASSERT_NE(want[0].max_stretch_before, want[2].max_stretch_before);
     ASSERT_NE(want[1].max_stretch_before, want[2].max_stretch_before);
 
-    VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-    pool_info.queueFamilyIndex = ctx_->queue_family_index();
-    VkCommandPool pool = VK_NULL_HANDLE;
-    ASSERT_EQ(vkCreateCommandPool(ctx_->device(), &pool_info, nullptr, &pool), VK_SUCCESS);
-    VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-    alloc.commandPool = pool;
-    alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-    alloc.commandBufferCount = 3;
-    VkCommandBuffer cmds[3] = {};
-    ASSERT_EQ(vkAllocateCommandBuffers(ctx_->device(), &alloc, cmds), VK_SUCCESS);
+    CallerCommands own(*ctx_, 3);
+    const std::vector<VkCommandBuffer>& cmds = own.buffers;
     gpu.upload_fields(f.view());
     for (VkCommandBuffer cmd : cmds) {
         VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
@@ -265,7 +269,6 @@ TEST_F(Dispatch, StatsFollowEachCompletedStepWithThreeRecordsInFlight) {
         EXPECT_EQ(got.inverted_tets, want[i].inverted_tets);
     }
     vkDestroyFence(ctx_->device(), fence, nullptr);
-    vkDestroyCommandPool(ctx_->device(), pool, nullptr);
 }
 
 }  // namespace
